@@ -1,0 +1,52 @@
+"""Agent dynamics. The compiled episode calls `step(params, x, y, heading, v, w, n)`."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from swarmlab.errors import check
+from swarmlab.registry import dynamics
+
+
+@dataclass
+class UnicycleConfig:
+    name: str = "unicycle"
+    v_max: float = 0.2  # m/s
+    w_max: float = 2.0  # rad/s
+    dt: float = 1.0 / 7.5  # s per tick
+
+    def __post_init__(self) -> None:
+        check(self.v_max > 0, "dynamics.v_max", "a positive speed in m/s", self.v_max)
+        check(self.w_max > 0, "dynamics.w_max", "a positive turn rate in rad/s", self.w_max)
+        check(self.dt > 0, "dynamics.dt", "a positive tick length in s", self.dt)
+
+
+@dynamics.register("unicycle", UnicycleConfig)
+class Unicycle:
+    """Forward-Euler unicycle with clipped controls (the paper's equations)."""
+
+    kernel_module = "swarmlab.dynamics"
+
+    def __init__(self, cfg: UnicycleConfig):
+        self.cfg = cfg
+        self.v_max = cfg.v_max
+        self.w_max = cfg.w_max
+
+    def kernel_params(self) -> np.ndarray:
+        return np.array([self.cfg.v_max, self.cfg.w_max, self.cfg.dt])
+
+
+@njit(cache=True)
+def step(p, x, y, heading, v, w, n):
+    v_max = p[0]
+    w_max = p[1]
+    dt = p[2]
+    for i in range(n):
+        vi = min(max(v[i], -v_max), v_max)
+        wi = min(max(w[i], -w_max), w_max)
+        x[i] += vi * math.cos(heading[i]) * dt
+        y[i] += vi * math.sin(heading[i]) * dt
+        heading[i] += wi * dt
