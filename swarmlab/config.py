@@ -1,0 +1,38 @@
+"""The top-level config schema and the set-up shared by every entry point."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+from swarmlab.errors import check
+
+
+@dataclass
+class SwarmlabConfig:
+    seed: int = 0  # optimiser seed (spawn seeds live in world.spawn_seeds)
+    epochs: int = 1000  # at most this many epochs
+    progress: bool = True  # progress bar per epoch
+    checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
+    resume: Any = None  # path of a checkpoint / run directory to continue from
+    world: Any = MISSING
+    dynamics: Any = MISSING
+    sensor: Any = MISSING
+    controller: Any = MISSING
+    encoder: Any = MISSING
+    decoder: Any = MISSING
+    fitness: Any = MISSING
+    optimizer: Any = MISSING
+    evaluator: Any = MISSING
+    logger: Any = MISSING
+    tags: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
+        check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
+        check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
+
+
+ConfigStore.instance().store(name="swarmlab_schema", node=SwarmlabConfig)

@@ -1,0 +1,81 @@
+"""Spike decoders: output fire counts of the last run -> (v, w).
+
+`rate`: r_o = count_o / cycles in [0, 1]; v = sign_v * v_max * (r[v_pair[1]] - r[v_pair[0]]),
+w = sign_w * w_max * (r[w_pair[1]] - r[w_pair[0]]) with 0-based outputs, as in the authors'
+code (21 values each for 10 cycles).
+`rate3`: the paper's 3-bin ablation. Binarisation rule: the pair difference
+d = r1 - r0 in [-1, 1] is rounded to the nearest of `levels` equally spaced values in
+[-1, 1], ties toward zero; levels = 3 gives v in {-v_max, 0, v_max} and
+w in {-w_max, 0, w_max}, i.e. a pair moves only when one output out-fires the other by
+more than half the window.
+The compiled SNN controller reads `kernel_params()`:
+[cycles, v0, v1, w0, w1, sign_v, sign_w, levels] (floats).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarmlab.errors import check
+from swarmlab.registry import decoders
+
+
+@dataclass
+class RateConfig:
+    name: str = "rate"
+    cycles: int = 10  # counting window: the last run of each tick
+    v_pair: list[int] = field(default_factory=lambda: [0, 1])  # v ~ r[v_pair[1]] - r[v_pair[0]]
+    w_pair: list[int] = field(default_factory=lambda: [2, 3])
+    sign_v: float = 1.0
+    sign_w: float = 1.0
+    levels: int = 0  # 0: no extra binning (cycles + 1 levels per output, 2*cycles + 1 per pair)
+
+    def __post_init__(self) -> None:
+        check(self.cycles >= 1, "decoder.cycles", "a positive integer", self.cycles)
+        for key in ("v_pair", "w_pair"):
+            pair = list(getattr(self, key))
+            check(len(pair) == 2 and all(0 <= o < 4 for o in pair) and pair[0] != pair[1],
+                  f"decoder.{key}", "two distinct output indices in 0..3", pair)
+        check(self.sign_v in (-1.0, 1.0), "decoder.sign_v", "+1 or -1", self.sign_v)
+        check(self.sign_w in (-1.0, 1.0), "decoder.sign_w", "+1 or -1", self.sign_w)
+        check(self.levels == 0 or self.levels >= 2, "decoder.levels", "0 (off) or an integer >= 2", self.levels)
+
+
+@decoders.register("rate", RateConfig)
+class RateDecoder:
+    n_outputs = 4
+
+    def __init__(self, cfg: RateConfig, **_):
+        self.cfg = cfg
+
+    def kernel_params(self) -> np.ndarray:
+        c = self.cfg
+        return np.array([c.cycles, *c.v_pair, *c.w_pair, c.sign_v, c.sign_w, c.levels], dtype=np.float64)
+
+    def decode(self, counts, v_max: float, w_max: float) -> tuple[float, float]:
+        """Reference (numpy) decoding of one tick's counts; the kernel does the same."""
+        p = self.kernel_params()
+        return decode_counts(p, np.asarray(counts, dtype=np.int64), v_max, w_max)
+
+
+def _bin(d: float, levels: int) -> float:
+    if levels <= 0:
+        return d
+    step = 2.0 / (levels - 1)
+    k = (d + 1.0) / step
+    # nearest level, ties toward zero
+    lo = np.floor(k)
+    frac = k - lo
+    centre = (levels - 1) / 2.0
+    if frac > 0.5 or (frac == 0.5 and abs(lo + 1 - centre) < abs(lo - centre)):
+        lo += 1
+    return lo * step - 1.0
+
+
+def decode_counts(p, counts, v_max, w_max):
+    cycles = p[0]
+    levels = int(p[7])
+    dv = (counts[int(p[2])] - counts[int(p[1])]) / cycles
+    dw = (counts[int(p[4])] - counts[int(p[3])]) / cycles
+    return p[5] * v_max * _bin(dv, levels), p[6] * w_max * _bin(dw, levels)

@@ -1,0 +1,96 @@
+"""CMA-ES through pycma's ask / tell.
+
+Every swarmlab optimiser speaks the same protocol, so the experiment loop does not
+know which one it drives:
+    ask() -> list of genomes; tell(genomes, fitness) (higher is better);
+    stop() -> reason string or None; best -> (genome, fitness);
+    state() / restore(state) for checkpoints (plain picklable values).
+pycma minimises, so it is told -fitness.
+"""
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from swarmlab.errors import check
+from swarmlab.registry import optimizers
+
+
+@dataclass
+class CMAESConfig:
+    name: str = "cmaes"
+    x0: float = 0.5  # initial mean, every gene
+    sigma0: float = 0.2
+    lower: float = 0.0
+    upper: float = 1.0
+    popsize: int = 100  # P
+    log_files: bool = True  # pycma's outcmaes/ logs, kept in the run's output directory
+
+    def __post_init__(self) -> None:
+        check(self.sigma0 > 0, "optimizer.sigma0", "a positive step size", self.sigma0)
+        check(self.popsize >= 2, "optimizer.popsize", "an integer >= 2", self.popsize)
+        check(self.lower < self.upper, "optimizer.lower", f"less than optimizer.upper = {self.upper}", self.lower)
+
+
+def pycma_seed(seed: int) -> int:
+    """pycma treats seed 0 (and None) as 'seed from the clock'; derive a non-zero seed instead."""
+    return int(np.random.SeedSequence(seed).generate_state(1)[0] % (2**31 - 2)) + 1
+
+
+@optimizers.register("cmaes", CMAESConfig)
+class CMAES:
+    def __init__(self, cfg: CMAESConfig, controller, seed: int, output_dir: Path | None = None, **_):
+        import cma  # slow import (scipy, matplotlib): only when used
+
+        self.cfg = cfg
+        self.n_genes = controller.n_genes
+        prefix = str(Path(output_dir) / "outcmaes" / "") if (output_dir and cfg.log_files) else None
+        opts = {
+            "bounds": [cfg.lower, cfg.upper],
+            "popsize": cfg.popsize,
+            "seed": pycma_seed(seed),
+            "verbose": -9,
+            "maxiter": np.inf,  # the experiment loop owns the epoch budget
+        }
+        if prefix:
+            Path(prefix).mkdir(parents=True, exist_ok=True)
+            opts["verb_filenameprefix"] = prefix
+        else:
+            opts["verb_log"] = 0
+        self.es = cma.CMAEvolutionStrategy([cfg.x0] * self.n_genes, cfg.sigma0, opts)
+        self._best: tuple[np.ndarray, float] | None = None
+
+    def ask(self) -> list[np.ndarray]:
+        return [np.asarray(x) for x in self.es.ask()]
+
+    def tell(self, genomes, fitness) -> None:
+        fitness = np.asarray(fitness, dtype=float)
+        self.es.tell(genomes, list(-fitness))
+        if self.cfg.log_files:
+            self.es.logger.add()
+        i = int(np.argmax(fitness))
+        if self._best is None or fitness[i] > self._best[1]:
+            self._best = (np.array(genomes[i]), float(fitness[i]))
+
+    def stop(self) -> str | None:
+        reasons = self.es.stop()
+        return ",".join(sorted(reasons)) if reasons else None
+
+    @property
+    def best(self) -> tuple[np.ndarray, float]:
+        return self._best
+
+    def population_stats(self) -> dict:
+        return {"sigma": float(self.es.sigma)}
+
+    # pycma samples through numpy's global generator, so an exact resume restores it too
+    def state(self) -> dict:
+        return {"es": pickle.dumps(self.es), "best": self._best, "np_global": np.random.get_state()}
+
+    def restore(self, state: dict) -> None:
+        self.es = pickle.loads(state["es"])
+        self._best = state["best"]
+        np.random.set_state(state["np_global"])

@@ -1,0 +1,433 @@
+"""Exact Caspian processor kernels (numba), for a batch of networks and many agents.
+
+Semantics follow the Caspian C++ simulator cycle by cycle (see ``shared/reference/caspian.md``):
+fire phase, then input phase, then synapse phase; lazy lump leak through a 16-entry lookup table;
+int16 clamp when a charge is refreshed; a neuron fires at most once a cycle.
+
+Compiled batch: ``compile_networks(networks) -> NetArrays`` (a ``typing.NamedTuple`` of arrays, so it
+passes straight into njit code).  ``C`` networks, padded to ``M`` neurons, ``E`` synapses, ``I``
+inputs and ``O`` outputs.  Neurons get dense local indices ``0..n-1`` per network, in ascending
+TENNlab id order (``local_node_ids`` gives the mapping back).
+
+====  ==============  ================  ====================================================
+idx   field           dtype / shape     meaning
+====  ==============  ================  ====================================================
+0     n_nodes         int64[C]          neurons in network c
+1     threshold       int64[C, M]       fire when charge > threshold
+2     leak            int64[C, M]       -1 no leak, 0..4: tau = 2**leak (-1 if Leak_Enable off)
+3     axon_delay      int64[C, M]
+4     edge_ptr        int64[C, M+1]     CSR by source: synapses of m are edge_ptr[m]:edge_ptr[m+1]
+5     edge_dst        int64[C, E]       local index of the target neuron
+6     edge_weight     int64[C, E]
+7     edge_delay      int64[C, E]       synapse delay
+8     inputs          int64[C, I]       local index of input neuron i (-1 padding)
+9     outputs         int64[C, O]       local index of output neuron o (-1 padding)
+10    n_inputs        int64[C]
+11    n_outputs       int64[C]
+12    out_index       int64[C, M]       output position of neuron m, -1 if not an output
+13    max_delay       int64[C]          max over synapses of synapse delay + source axon delay
+====  ==============  ================  ====================================================
+
+Agent state: ``new_state(net, c, n_agents) -> State`` (a NamedTuple of arrays), one copy of network
+c per agent (a swarm of robots sharing one controller, each with its own charges).
+
+====  ==============  ================  ====================================================
+idx   field           dtype / shape     meaning
+====  ==============  ================  ====================================================
+0     charge          int64[A, M]       stored (not yet leaked) charge
+1     last_event      int64[A, M]       cycle of the last incoming event, -1 = never
+2     ring_weight     int64[A, R, M]    summed weight of events due at cycle t, slot t & (R-1)
+3     ring_flag       bool[A, R, M]     an event (maybe of weight 0) is due for that neuron
+4     ring_targets    int32[A, R, M]    the neurons with an event in that slot (ring_count of them)
+5     ring_count      int64[A, R]
+6     candidates      int64[A, M]       neurons over threshold after this cycle's events: they
+                                        are the queued neurons checked in the next fire phase
+7     n_candidates    int64[A]
+8     fired           int64[A, M]       neurons that fired in the latest cycle
+9     n_fired         int64[A]
+10    now             int64[A]          the next cycle to simulate
+====  ==============  ================  ====================================================
+
+``R`` is a power of two > ``max_delay[c] + MAX_INPUT_OFFSET``, so every pending event and input
+lies within one turn of the ring.
+
+njit entry points (plain functions, no allocation in the last two; safe inside ``prange``):
+``new_state(net, c, n_agents)``, ``apply_spike(net, c, state, a, input_index, offset, charge)``,
+``run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False)``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numba as nb
+import numpy as np
+
+from .network import Network
+
+__all__ = [
+    "LEAK_LUT",
+    "MAX_INPUT_OFFSET",
+    "ENCODER_CHARGE",
+    "NetArrays",
+    "State",
+    "Processor",
+    "compile_networks",
+    "local_node_ids",
+    "new_state",
+    "reset_state",
+    "apply_spike",
+    "run_cycles",
+    "run_cycles_traced",
+    "run_ticks",
+]
+
+# round(512 * 2**(k/16)); Caspian's fractional leak factor for a gap that is not a multiple of tau.
+LEAK_LUT = np.array(
+    [512, 535, 558, 583, 609, 636, 664, 693, 724, 756, 790, 825, 861, 899, 939, 981], dtype=np.int64
+)
+MAX_INPUT_OFFSET = 255  # latest cycle (relative to now) apply_spike may target
+ENCODER_CHARGE = 255  # int(1.0 * 255): the charge of a normalised input spike of value 1
+INT16_MIN = -32768
+INT16_MAX = 32767
+
+
+class NetArrays(NamedTuple):
+    n_nodes: np.ndarray
+    threshold: np.ndarray
+    leak: np.ndarray
+    axon_delay: np.ndarray
+    edge_ptr: np.ndarray
+    edge_dst: np.ndarray
+    edge_weight: np.ndarray
+    edge_delay: np.ndarray
+    inputs: np.ndarray
+    outputs: np.ndarray
+    n_inputs: np.ndarray
+    n_outputs: np.ndarray
+    out_index: np.ndarray
+    max_delay: np.ndarray
+
+
+class State(NamedTuple):
+    charge: np.ndarray
+    last_event: np.ndarray
+    ring_weight: np.ndarray
+    ring_flag: np.ndarray
+    ring_targets: np.ndarray
+    ring_count: np.ndarray
+    candidates: np.ndarray
+    n_candidates: np.ndarray
+    fired: np.ndarray
+    n_fired: np.ndarray
+    now: np.ndarray
+
+
+def local_node_ids(network: Network) -> list[int]:
+    """TENNlab ids in local-index order (ascending id)."""
+    return sorted(network.nodes)
+
+
+def compile_networks(networks: Sequence[Network]) -> NetArrays:
+    """Pack a batch of networks into padded arrays (see the module docstring)."""
+    C = len(networks)
+    if C == 0:
+        raise ValueError("compile_networks needs at least one network")
+    M = max(1, max(n.num_neurons for n in networks))
+    E = max(1, max(n.num_synapses for n in networks))
+    I = max(1, max(len(n.inputs) for n in networks))
+    O = max(1, max(len(n.outputs) for n in networks))
+
+    n_nodes = np.zeros(C, np.int64)
+    threshold = np.zeros((C, M), np.int64)
+    leak = np.full((C, M), -1, np.int64)
+    axon_delay = np.zeros((C, M), np.int64)
+    edge_ptr = np.zeros((C, M + 1), np.int64)
+    edge_dst = np.zeros((C, E), np.int64)
+    edge_weight = np.zeros((C, E), np.int64)
+    edge_delay = np.zeros((C, E), np.int64)
+    inputs = np.full((C, I), -1, np.int64)
+    outputs = np.full((C, O), -1, np.int64)
+    n_inputs = np.zeros(C, np.int64)
+    n_outputs = np.zeros(C, np.int64)
+    out_index = np.full((C, M), -1, np.int64)
+    max_delay = np.zeros(C, np.int64)
+
+    for c, net in enumerate(networks):
+        ids = local_node_ids(net)
+        loc = {nid: k for k, nid in enumerate(ids)}
+        n = len(ids)
+        n_nodes[c] = n
+        leak_on = net.params.leak_enable
+        for nid, k in loc.items():
+            thr, lk, ad = net.nodes[nid]
+            threshold[c, k] = thr
+            leak[c, k] = lk if leak_on else -1
+            axon_delay[c, k] = ad
+        edges = sorted((loc[a], loc[b], w, d) for (a, b), (w, d) in net.edges.items())
+        counts = np.zeros(M, np.int64)
+        md = 0
+        for e, (sa, sb, w, d) in enumerate(edges):
+            counts[sa] += 1
+            edge_dst[c, e] = sb
+            edge_weight[c, e] = w
+            edge_delay[c, e] = d
+            md = max(md, d + int(axon_delay[c, sa]))
+        edge_ptr[c, 1:] = np.cumsum(counts)
+        max_delay[c] = md
+        for i, nid in enumerate(net.inputs):
+            inputs[c, i] = loc[nid]
+        for o, nid in enumerate(net.outputs):
+            outputs[c, o] = loc[nid]
+            out_index[c, loc[nid]] = o
+        n_inputs[c] = len(net.inputs)
+        n_outputs[c] = len(net.outputs)
+
+    return NetArrays(
+        n_nodes, threshold, leak, axon_delay, edge_ptr, edge_dst, edge_weight, edge_delay,
+        inputs, outputs, n_inputs, n_outputs, out_index, max_delay,
+    )
+
+
+@nb.njit(cache=True)
+def ring_size(max_delay):
+    """Smallest power of two > max_delay + MAX_INPUT_OFFSET + 1."""
+    need = max_delay + MAX_INPUT_OFFSET + 2
+    r = 16
+    while r < need:
+        r *= 2
+    return r
+
+
+@nb.njit(cache=True)
+def new_state(net, c, n_agents):
+    """Fresh state (all charges 0, nothing pending, now = 0) for n_agents copies of network c."""
+    M = net.threshold.shape[1]
+    R = ring_size(net.max_delay[c])
+    return State(
+        np.zeros((n_agents, M), np.int64),
+        np.full((n_agents, M), -1, np.int64),
+        np.zeros((n_agents, R, M), np.int64),
+        np.zeros((n_agents, R, M), np.bool_),
+        np.zeros((n_agents, R, M), np.int32),
+        np.zeros((n_agents, R), np.int64),
+        np.zeros((n_agents, M), np.int64),
+        np.zeros(n_agents, np.int64),
+        np.zeros((n_agents, M), np.int64),
+        np.zeros(n_agents, np.int64),
+        np.zeros(n_agents, np.int64),
+    )
+
+
+@nb.njit(cache=True)
+def reset_state(state, a):
+    """Clear agent a back to a fresh state without reallocating."""
+    state.charge[a, :] = 0
+    state.last_event[a, :] = -1
+    state.ring_weight[a, :, :] = 0
+    state.ring_flag[a, :, :] = False
+    state.ring_count[a, :] = 0
+    state.n_candidates[a] = 0
+    state.n_fired[a] = 0
+    state.now[a] = 0
+
+
+@nb.njit(cache=True, inline="always")
+def _schedule(state, a, slot, m, w):
+    # Events for the same (cycle, neuron) are summed.  This is exact: Caspian refreshes (leaks,
+    # clamps) a neuron once, at its first event of the cycle, then adds each weight; the fire
+    # check happens only in the next cycle's fire phase, on the final charge.  A neuron queued on
+    # the way (over, then back under) does not fire, and a final charge over threshold implies it
+    # was queued, so only the sum matters.  The flag keeps weight-0 events: they still refresh.
+    if not state.ring_flag[a, slot, m]:
+        state.ring_flag[a, slot, m] = True
+        k = state.ring_count[a, slot]
+        state.ring_targets[a, slot, k] = m
+        state.ring_count[a, slot] = k + 1
+    state.ring_weight[a, slot, m] += w
+
+
+@nb.njit(cache=True, inline="always")
+def _leak(charge, gap, leak, x86_wrap):
+    """Caspian's lump leak of `charge` over `gap` cycles with tau = 2**leak (leak >= 0)."""
+    m = -charge if charge < 0 else charge
+    tau = 1 << leak
+    s = gap >> leak
+    r = gap & (tau - 1)
+    if r != 0:
+        m = (m * LEAK_LUT[(tau - r) * (16 >> leak)]) >> 10
+    if x86_wrap:
+        # Caspian C++ shifts a 32-bit int; x86-64 takes the count mod 32.
+        m = m >> (s & 31)
+    elif s >= 32:
+        # Intended behaviour (and caspyan's): fully leaked.  Also keeps the shift count < 64.
+        m = 0
+    else:
+        m = m >> s
+    return -m if charge < 0 else m
+
+
+@nb.njit(cache=True, inline="always")
+def _cycle(net, c, state, a, counts, x86_wrap):
+    t = state.now[a]
+    mask = state.ring_count.shape[1] - 1
+    threshold = net.threshold
+    # 1. Fire phase: neurons queued last cycle that are still over threshold.
+    nf = 0
+    for k in range(state.n_candidates[a]):
+        m = state.candidates[a, k]
+        if state.charge[a, m] > threshold[c, m]:
+            state.charge[a, m] = 0
+            state.fired[a, nf] = m
+            nf += 1
+            o = net.out_index[c, m]
+            if o >= 0:
+                counts[o] += 1
+            base = t + net.axon_delay[c, m]
+            for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + 1]):
+                _schedule(state, a, (base + net.edge_delay[c, e]) & mask, net.edge_dst[c, e], net.edge_weight[c, e])
+    state.n_fired[a] = nf
+    # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
+    slot = t & mask
+    nc = 0
+    for k in range(state.ring_count[a, slot]):
+        m = state.ring_targets[a, slot, k]
+        w = state.ring_weight[a, slot, m]
+        state.ring_weight[a, slot, m] = 0
+        state.ring_flag[a, slot, m] = False
+        q = state.charge[a, m]
+        lk = net.leak[c, m]
+        last = state.last_event[a, m]
+        if lk >= 0 and last >= 0 and q != 0:
+            q = _leak(q, t - last, lk, x86_wrap)
+        state.last_event[a, m] = t
+        # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
+        if q > INT16_MAX:
+            q = INT16_MAX
+        elif q < INT16_MIN:
+            q = INT16_MIN
+        q += w
+        state.charge[a, m] = q
+        if q > threshold[c, m]:
+            state.candidates[a, nc] = m
+            nc += 1
+    state.ring_count[a, slot] = 0
+    state.n_candidates[a] = nc
+    state.now[a] = t + 1
+
+
+@nb.njit(cache=True)
+def apply_spike(net, c, state, a, input_index, offset, charge):
+    """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
+    if input_index < 0 or input_index >= net.n_inputs[c]:
+        raise IndexError("apply_spike: input index out of range")
+    if offset < 0 or offset > MAX_INPUT_OFFSET:
+        raise ValueError("apply_spike: offset outside [0, MAX_INPUT_OFFSET]")
+    mask = state.ring_count.shape[1] - 1
+    _schedule(state, a, (state.now[a] + offset) & mask, net.inputs[c, input_index], charge)
+
+
+@nb.njit(cache=True)
+def run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False):
+    """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run."""
+    for o in range(counts.shape[0]):
+        counts[o] = 0
+    for _ in range(n_cycles):
+        _cycle(net, c, state, a, counts, x86_wrap)
+
+
+@nb.njit(cache=True)
+def run_cycles_traced(net, c, state, a, n_cycles, counts, spikes, charges, x86_wrap=False):
+    """run_cycles, also recording per cycle which neurons fired (spikes[k, m]) and the stored charges."""
+    for o in range(counts.shape[0]):
+        counts[o] = 0
+    n = net.n_nodes[c]
+    for k in range(n_cycles):
+        _cycle(net, c, state, a, counts, x86_wrap)
+        for j in range(n):
+            spikes[k, j] = False
+            charges[k, j] = state.charge[a, j]
+        for j in range(state.n_fired[a]):
+            spikes[k, state.fired[a, j]] = True
+
+
+@nb.njit(cache=True)
+def run_ticks(net, c, state, a, sensors, pre, run_len, n_encode, counts_out, x86_wrap=False):
+    """The paper's per-tick wrapper for agent a over a sensor sequence.
+
+    Tick k: charge 255 into input sensors[k] at relative cycles 0..n_encode-1, run(pre),
+    run(run_len); counts_out[k] = the output counts of the last run.
+    """
+    scratch = np.zeros(counts_out.shape[1], np.int64)
+    for k in range(sensors.shape[0]):
+        for j in range(n_encode):
+            apply_spike(net, c, state, a, sensors[k], j, ENCODER_CHARGE)
+        run_cycles(net, c, state, a, pre, scratch, x86_wrap)
+        run_cycles(net, c, state, a, run_len, counts_out[k], x86_wrap)
+
+
+class Processor:
+    """One network, one agent, with Caspian's Python-side API (for tests and inspection)."""
+
+    def __init__(self, network: Network, pre: int = 3, x86_wrap: bool = False, run_len: int = 10, n_encode: int = 10):
+        self.network = network
+        self.pre = pre
+        self.run_len = run_len
+        self.n_encode = n_encode
+        self.x86_wrap = bool(x86_wrap)
+        self.node_ids = local_node_ids(network)
+        self._net = compile_networks([network])
+        self._n = len(self.node_ids)
+        self.clear()
+
+    def clear(self) -> None:
+        self._state = new_state(self._net, 0, 1)
+        self._counts = np.zeros(self._net.outputs.shape[1], np.int64)
+        self._spikes = np.zeros((0, self._n), np.bool_)
+        self._charges = np.zeros((0, self._n), np.int64)
+
+    @property
+    def now(self) -> int:
+        return int(self._state.now[0])
+
+    def apply_spike(self, input_index: int, time: int, value: float, normalized: bool = True) -> None:
+        """Charge int(value * 255) (or int(value) when not normalised) into an input at cycle now + time."""
+        charge = int(value * ENCODER_CHARGE) if normalized else int(value)
+        apply_spike(self._net, 0, self._state, 0, int(input_index), int(time), charge)
+
+    def run(self, n: int) -> None:
+        n = int(n)
+        self._spikes = np.zeros((n, self._n), np.bool_)
+        self._charges = np.zeros((n, self._n), np.int64)
+        run_cycles_traced(self._net, 0, self._state, 0, n, self._counts, self._spikes, self._charges, self.x86_wrap)
+
+    def tick(self, sensor: int) -> list[int]:
+        """One tick of the paper's wrapper; returns the output counts of its last run."""
+        for j in range(self.n_encode):
+            self.apply_spike(sensor, j, 1.0)
+        self.run(self.pre)
+        self.run(self.run_len)
+        return self.output_counts()
+
+    # -- outputs of the latest run (times are relative to its start, as in Caspian)
+    def output_counts(self) -> list[int]:
+        return [int(x) for x in self._counts[: len(self.network.outputs)]]
+
+    def _col(self, nid: int) -> int:
+        return self.node_ids.index(nid)
+
+    def output_vectors(self) -> list[list[int]]:
+        return [np.flatnonzero(self._spikes[:, self._col(nid)]).tolist() for nid in self.network.outputs]
+
+    def output_last_fires(self) -> list[int]:
+        return [v[-1] if v else -1 for v in self.output_vectors()]
+
+    def neuron_counts(self) -> dict[int, int]:
+        return {nid: int(self._spikes[:, k].sum()) for k, nid in enumerate(self.node_ids)}
+
+    def neuron_vectors(self) -> dict[int, list[int]]:
+        return {nid: np.flatnonzero(self._spikes[:, k]).tolist() for k, nid in enumerate(self.node_ids)}
+
+    def neuron_charges(self) -> dict[int, int]:
+        """Stored charges now (Caspian leaks lazily, so an idle neuron shows its unleaked charge)."""
+        return {nid: int(self._state.charge[0, k]) for k, nid in enumerate(self.node_ids)}
