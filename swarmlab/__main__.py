@@ -46,6 +46,49 @@ def check_choices(argv: list[str]) -> None:
                 raise ConfigError(f"{key}={choice}: unknown {key}; available: {', '.join(sorted(available))}")
 
 
+def _first_of_sweep(arg: str) -> str:
+    key, _, value = arg.partition("=")
+    if "," in value and not any(ch in value for ch in "[]{}()"):
+        value = value.split(",", 1)[0]
+    return f"{key}={value}"
+
+
+def one_line(exc: Exception) -> str:
+    """Hydra / OmegaConf errors span several lines; keep the message and the key it names."""
+    if exc.__cause__ is not None and "full_key" in str(exc.__cause__):
+        exc = exc.__cause__
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    for i, ln in enumerate(lines):
+        if ln.startswith("full_key:") and i > 0:
+            return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
+    return lines[0]
+
+
+def precompose(argv: list[str]) -> None:
+    """Compose and validate once before Hydra starts, so bad input fails in one line
+    before any output directory or compute exists."""
+    from hydra import compose, initialize_config_dir
+
+    from swarmlab.experiment import component_configs
+    from swarmlab.paths import conf_dir
+
+    overrides = [_first_of_sweep(a) for a in argv
+                 if "=" in a and not a.startswith("-") and not a.lstrip("+~").startswith("hydra")]
+    try:
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+            cfg = compose("config", overrides=overrides)
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+    try:
+        component_configs(cfg)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+
+
 def _task(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
 
@@ -57,7 +100,7 @@ def _task(cfg) -> None:
     except ConfigError as exc:
         fail(str(exc))
     print(
-        f"best circliness {summary['best_fitness']:.4f} after {summary['epochs']} epochs "
+        f"best {summary['components']['fitness']} {summary['best_fitness']:.4f} after {summary['epochs']} epochs "
         f"({summary['stop_reason']}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
     )
 
@@ -73,6 +116,7 @@ def main(argv: list[str] | None = None) -> None:
 
         load_plugins()
         check_choices(argv)
+        precompose(argv)
     except ConfigError as exc:
         fail(str(exc))
     extra = [f"hydra.searchpath=[{','.join('file://' + str(d) for d in plugin_conf_dirs())}]"] if plugin_conf_dirs() else []

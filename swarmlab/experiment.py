@@ -42,6 +42,9 @@ def atomic_write_json(path: Path, data: Any) -> None:
 
 def component_configs(cfg: DictConfig) -> dict[str, Any]:
     """Typed (validated) dataclass config of every group; raises ConfigError naming the field."""
+    from swarmlab.config import SwarmlabConfig
+
+    SwarmlabConfig(seed=cfg.seed, epochs=cfg.epochs, checkpoint_every=cfg.checkpoint_every)
     out = {}
     for group in registry.GROUPS:
         if group in cfg and cfg[group] is not None:

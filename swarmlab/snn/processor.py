@@ -36,20 +36,22 @@ idx   field           dtype / shape     meaning
 ====  ==============  ================  ====================================================
 0     charge          int64[A, M]       stored (not yet leaked) charge
 1     last_event      int64[A, M]       cycle of the last incoming event, -1 = never
-2     ring_weight     int64[A, R, M]    summed weight of events due at cycle t, slot t & (R-1)
-3     ring_flag       bool[A, R, M]     an event (maybe of weight 0) is due for that neuron
-4     ring_targets    int32[A, R, M]    the neurons with an event in that slot (ring_count of them)
-5     ring_count      int64[A, R]
-6     candidates      int64[A, M]       neurons over threshold after this cycle's events: they
+2     ring_weight     int64[A, R, M]    events due at cycle t (slot t & (R-1)) for neuron m:
+                                        0 = none, else EVENT_BIAS + summed weight
+3     ring_targets    int32[A, R, M]    the neurons with an event in that slot (ring_count of them)
+4     ring_count      int64[A, R]
+5     candidates      int64[A, M]       neurons over threshold after this cycle's events: they
                                         are the queued neurons checked in the next fire phase
-7     n_candidates    int64[A]
-8     fired           int64[A, M]       neurons that fired in the latest cycle
-9     n_fired         int64[A]
-10    now             int64[A]          the next cycle to simulate
+6     n_candidates    int64[A]
+7     fired           int64[A, M]       neurons that fired in the latest cycle
+8     n_fired         int64[A]
+9     now             int64[A]          the next cycle to simulate
 ====  ==============  ================  ====================================================
 
-``R`` is a power of two > ``max_delay[c] + MAX_INPUT_OFFSET``, so every pending event and input
-lies within one turn of the ring.
+``R`` (``ring_size``) is the smallest power of two (>= 16) above ``max(max_delay[c],
+MAX_INPUT_OFFSET)``: every pending event and input then lies within one turn of the ring.  Per
+cycle the work is proportional to the fires and events of that cycle (slot target lists, no scan
+over all neurons).
 
 njit entry points (plain functions, no allocation in the last two; safe inside ``prange``):
 ``new_state(net, c, n_agents)``, ``apply_spike(net, c, state, a, input_index, offset, charge)``,
@@ -90,6 +92,9 @@ MAX_INPUT_OFFSET = 255  # latest cycle (relative to now) apply_spike may target
 ENCODER_CHARGE = 255  # int(1.0 * 255): the charge of a normalised input spike of value 1
 INT16_MIN = -32768
 INT16_MAX = 32767
+# A pending event sum is stored as EVENT_BIAS + sum, so 0 means "no event" even when weights
+# cancel (|sum| stays far below the bias).
+EVENT_BIAS = 1 << 40
 
 
 class NetArrays(NamedTuple):
@@ -113,7 +118,6 @@ class State(NamedTuple):
     charge: np.ndarray
     last_event: np.ndarray
     ring_weight: np.ndarray
-    ring_flag: np.ndarray
     ring_targets: np.ndarray
     ring_count: np.ndarray
     candidates: np.ndarray
@@ -191,8 +195,13 @@ def compile_networks(networks: Sequence[Network]) -> NetArrays:
 
 @nb.njit(cache=True)
 def ring_size(max_delay):
-    """Smallest power of two > max_delay + MAX_INPUT_OFFSET + 1."""
-    need = max_delay + MAX_INPUT_OFFSET + 2
+    """Smallest power of two > max(max_delay, MAX_INPUT_OFFSET).
+
+    During cycle t every pending event or input is due in [t, t + max(max_delay, MAX_INPUT_OFFSET)]
+    (events are sent at most max_delay ahead, inputs at most MAX_INPUT_OFFSET ahead of an earlier
+    now), so with R above that span no two pending cycles share a slot.
+    """
+    need = max(max_delay, MAX_INPUT_OFFSET) + 1
     r = 16
     while r < need:
         r *= 2
@@ -208,7 +217,6 @@ def new_state(net, c, n_agents):
         np.zeros((n_agents, M), np.int64),
         np.full((n_agents, M), -1, np.int64),
         np.zeros((n_agents, R, M), np.int64),
-        np.zeros((n_agents, R, M), np.bool_),
         np.zeros((n_agents, R, M), np.int32),
         np.zeros((n_agents, R), np.int64),
         np.zeros((n_agents, M), np.int64),
@@ -225,7 +233,6 @@ def reset_state(state, a):
     state.charge[a, :] = 0
     state.last_event[a, :] = -1
     state.ring_weight[a, :, :] = 0
-    state.ring_flag[a, :, :] = False
     state.ring_count[a, :] = 0
     state.n_candidates[a] = 0
     state.n_fired[a] = 0
@@ -233,18 +240,20 @@ def reset_state(state, a):
 
 
 @nb.njit(cache=True, inline="always")
-def _schedule(state, a, slot, m, w):
+def _schedule(ring_weight, ring_targets, ring_count, slot, m, w):
     # Events for the same (cycle, neuron) are summed.  This is exact: Caspian refreshes (leaks,
     # clamps) a neuron once, at its first event of the cycle, then adds each weight; the fire
     # check happens only in the next cycle's fire phase, on the final charge.  A neuron queued on
     # the way (over, then back under) does not fire, and a final charge over threshold implies it
-    # was queued, so only the sum matters.  The flag keeps weight-0 events: they still refresh.
-    if not state.ring_flag[a, slot, m]:
-        state.ring_flag[a, slot, m] = True
-        k = state.ring_count[a, slot]
-        state.ring_targets[a, slot, k] = m
-        state.ring_count[a, slot] = k + 1
-    state.ring_weight[a, slot, m] += w
+    # was queued, so only the sum matters.  The bias marks "has an event" even for a sum of 0
+    # (weight-0 events still refresh, i.e. leak, the neuron).
+    acc = ring_weight[slot, m]
+    if acc == 0:
+        k = ring_count[slot]
+        ring_targets[slot, k] = m
+        ring_count[slot] = k + 1
+        acc = EVENT_BIAS
+    ring_weight[slot, m] = acc + w
 
 
 @nb.njit(cache=True, inline="always")
@@ -268,52 +277,51 @@ def _leak(charge, gap, leak, x86_wrap):
 
 
 @nb.njit(cache=True, inline="always")
-def _cycle(net, c, state, a, counts, x86_wrap):
-    t = state.now[a]
-    mask = state.ring_count.shape[1] - 1
-    threshold = net.threshold
+def _cycle(t, nc, thr, leak, axon_delay, edge_ptr, edge_dst, edge_weight, edge_delay, out_index,
+           charge, last_event, ring_weight, ring_targets, ring_count, candidates, fired, counts, x86_wrap):
+    """One cycle at time t for one agent (arguments are that agent's / network's rows).
+
+    nc = neurons queued in cycle t-1 (candidates[:nc]); returns (queued now, fired now).
+    """
+    mask = ring_count.shape[0] - 1
     # 1. Fire phase: neurons queued last cycle that are still over threshold.
     nf = 0
-    for k in range(state.n_candidates[a]):
-        m = state.candidates[a, k]
-        if state.charge[a, m] > threshold[c, m]:
-            state.charge[a, m] = 0
-            state.fired[a, nf] = m
+    for k in range(nc):
+        m = candidates[k]
+        if charge[m] > thr[m]:
+            charge[m] = 0
+            fired[nf] = m
             nf += 1
-            o = net.out_index[c, m]
+            o = out_index[m]
             if o >= 0:
                 counts[o] += 1
-            base = t + net.axon_delay[c, m]
-            for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + 1]):
-                _schedule(state, a, (base + net.edge_delay[c, e]) & mask, net.edge_dst[c, e], net.edge_weight[c, e])
-    state.n_fired[a] = nf
+            base = t + axon_delay[m]
+            for e in range(edge_ptr[m], edge_ptr[m + 1]):
+                _schedule(ring_weight, ring_targets, ring_count, (base + edge_delay[e]) & mask, edge_dst[e], edge_weight[e])
     # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
     slot = t & mask
     nc = 0
-    for k in range(state.ring_count[a, slot]):
-        m = state.ring_targets[a, slot, k]
-        w = state.ring_weight[a, slot, m]
-        state.ring_weight[a, slot, m] = 0
-        state.ring_flag[a, slot, m] = False
-        q = state.charge[a, m]
-        lk = net.leak[c, m]
-        last = state.last_event[a, m]
-        if lk >= 0 and last >= 0 and q != 0:
-            q = _leak(q, t - last, lk, x86_wrap)
-        state.last_event[a, m] = t
+    for k in range(ring_count[slot]):
+        m = ring_targets[slot, k]
+        w = ring_weight[slot, m] - EVENT_BIAS
+        ring_weight[slot, m] = 0
+        q = charge[m]
+        lk = leak[m]
+        if lk >= 0 and q != 0 and last_event[m] >= 0:
+            q = _leak(q, t - last_event[m], lk, x86_wrap)
+        last_event[m] = t
         # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
         if q > INT16_MAX:
             q = INT16_MAX
         elif q < INT16_MIN:
             q = INT16_MIN
         q += w
-        state.charge[a, m] = q
-        if q > threshold[c, m]:
-            state.candidates[a, nc] = m
+        charge[m] = q
+        if q > thr[m]:
+            candidates[nc] = m
             nc += 1
-    state.ring_count[a, slot] = 0
-    state.n_candidates[a] = nc
-    state.now[a] = t + 1
+    ring_count[slot] = 0
+    return nc, nf
 
 
 @nb.njit(cache=True)
@@ -324,7 +332,27 @@ def apply_spike(net, c, state, a, input_index, offset, charge):
     if offset < 0 or offset > MAX_INPUT_OFFSET:
         raise ValueError("apply_spike: offset outside [0, MAX_INPUT_OFFSET]")
     mask = state.ring_count.shape[1] - 1
-    _schedule(state, a, (state.now[a] + offset) & mask, net.inputs[c, input_index], charge)
+    _schedule(state.ring_weight[a], state.ring_targets[a], state.ring_count[a], (state.now[a] + offset) & mask,
+              net.inputs[c, input_index], charge)
+
+
+@nb.njit(cache=True, inline="always")
+def _advance(net, c, state, a, n_cycles, counts, x86_wrap):
+    """n_cycles cycles of agent a, adding output fires to counts."""
+    thr, leak, axon_delay, out_index = net.threshold[c], net.leak[c], net.axon_delay[c], net.out_index[c]
+    edge_ptr, edge_dst, edge_weight, edge_delay = net.edge_ptr[c], net.edge_dst[c], net.edge_weight[c], net.edge_delay[c]
+    charge, last_event, candidates, fired = state.charge[a], state.last_event[a], state.candidates[a], state.fired[a]
+    ring_weight, ring_targets, ring_count = state.ring_weight[a], state.ring_targets[a], state.ring_count[a]
+    t = state.now[a]
+    nc = state.n_candidates[a]
+    nf = state.n_fired[a]
+    for _ in range(n_cycles):
+        nc, nf = _cycle(t, nc, thr, leak, axon_delay, edge_ptr, edge_dst, edge_weight, edge_delay, out_index,
+                        charge, last_event, ring_weight, ring_targets, ring_count, candidates, fired, counts, x86_wrap)
+        t += 1
+    state.now[a] = t
+    state.n_candidates[a] = nc
+    state.n_fired[a] = nf
 
 
 @nb.njit(cache=True)
@@ -332,18 +360,17 @@ def run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run."""
     for o in range(counts.shape[0]):
         counts[o] = 0
-    for _ in range(n_cycles):
-        _cycle(net, c, state, a, counts, x86_wrap)
+    _advance(net, c, state, a, n_cycles, counts, x86_wrap)
 
 
 @nb.njit(cache=True)
 def run_cycles_traced(net, c, state, a, n_cycles, counts, spikes, charges, x86_wrap=False):
     """run_cycles, also recording per cycle which neurons fired (spikes[k, m]) and the stored charges."""
+    n = net.n_nodes[c]
     for o in range(counts.shape[0]):
         counts[o] = 0
-    n = net.n_nodes[c]
     for k in range(n_cycles):
-        _cycle(net, c, state, a, counts, x86_wrap)
+        _advance(net, c, state, a, 1, counts, x86_wrap)
         for j in range(n):
             spikes[k, j] = False
             charges[k, j] = state.charge[a, j]

@@ -1,0 +1,128 @@
+"""Score a saved controller over many spawn seeds.
+
+    python -m swarmlab.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]
+
+PATH is a `best_genome.json` of a run (its run's `.hydra/config.yaml` supplies the
+settings it was trained with) or a TENNlab network JSON (scored with controller=snn at
+the default settings). Further `key=value` overrides apply on top, e.g.
+`controller.pre=5` or `world.n_agents=20`. Spawn seeds are first_seed .. first_seed+seeds-1
+(the default first_seed = 1 keeps the training spawn 0 out). Writes
+{"seeds": [...], "circliness": [...], "mean": ..., "median": ...} to `output`
+(default: next to the genome, `evaluation_<seeds>.json`).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swarmlab.errors import ConfigError
+
+USAGE = "usage: python -m swarmlab.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
+OWN_KEYS = ("genome", "seeds", "first_seed", "output")
+
+
+def parse(argv: list[str]) -> tuple[dict, list[str]]:
+    own, overrides = {}, []
+    for arg in argv:
+        if arg in ("-h", "--help"):
+            print(__doc__)
+            sys.exit(0)
+        if "=" not in arg:
+            raise ConfigError(f"argument {arg!r}: expected key=value; {USAGE}")
+        key, value = arg.split("=", 1)
+        (own.__setitem__(key, value) if key in OWN_KEYS else overrides.append(arg))
+    if "genome" not in own:
+        raise ConfigError(f"genome: missing; {USAGE}")
+    for key, default in (("seeds", "100"), ("first_seed", "1")):
+        value = own.get(key, default)
+        if not value.isdigit() or (key == "seeds" and int(value) < 1):
+            raise ConfigError(f"{key}: expected a {'positive' if key == 'seeds' else 'non-negative'} integer, got {value!r}")
+        own[key] = int(value)
+    return own, overrides
+
+
+def load_genome_file(path: Path) -> dict:
+    if not path.is_file():
+        raise ConfigError(f"genome={path}: file not found")
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"genome={path}: not valid JSON ({exc})") from None
+
+
+def compose_config(genome_path: Path, data: dict, overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from swarmlab.paths import conf_dir
+
+    run_cfg = genome_path.parent / ".hydra" / "config.yaml"
+    if run_cfg.is_file():
+        cfg = OmegaConf.load(run_cfg)
+        if overrides:
+            cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([o.lstrip("+") for o in overrides]))
+        return cfg
+    if "Nodes" in data and not any(o.startswith("controller=") for o in overrides):
+        overrides = ["controller=snn", *overrides]
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
+    import swarmlab.components  # noqa: F401
+    from swarmlab import experiment, registry
+    from swarmlab.plugins import load_plugins
+
+    load_plugins()
+    data = load_genome_file(genome_path)
+    cfg = compose_config(genome_path, data, overrides)
+    configs = experiment.component_configs(cfg)
+    episode = experiment.build_episode(configs)
+    genome = episode.controller.genome_from_json(data, source=str(genome_path))
+    evaluator = registry.evaluators.build(configs["evaluator"])
+    t0 = time.perf_counter()
+    result = evaluator.evaluate(episode, [genome], spawn_seeds=seeds)
+    evaluator.close()
+    scores = result.scores[0]
+    return {
+        "genome": str(genome_path),
+        "controller": configs["controller"].name,
+        "seeds": seeds,
+        "circliness": [float(s) for s in scores],
+        "mean": float(np.mean(scores)),
+        "median": float(np.median(scores)),
+        "std": float(np.std(scores)),
+        "min": float(np.min(scores)),
+        "max": float(np.max(scores)),
+        "wall_seconds": round(time.perf_counter() - t0, 3),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    from swarmlab.experiment import atomic_write_json
+
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        own, overrides = parse(argv)
+        genome_path = Path(own["genome"])
+        seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
+        out = Path(own.get("output") or genome_path.with_name(f"evaluation_{own['seeds']}.json"))
+        report = evaluate(genome_path, seeds, overrides)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(out, report)
+    except ConfigError as exc:
+        print(f"swarmlab.evaluate: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except Exception as exc:  # Hydra override errors and the like: one line, non-zero
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"swarmlab.evaluate: error: {msg}", file=sys.stderr)
+        sys.exit(2)
+    print(f"circliness over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, median {report['median']:.4f} -> {out}")
+
+
+if __name__ == "__main__":
+    main()

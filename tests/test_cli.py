@@ -1,0 +1,87 @@
+"""The command line, end to end, as a user runs it."""
+import json
+from pathlib import Path
+
+import pytest
+
+from conftest import run_cli
+
+
+def _run_dir(base: Path) -> Path:
+    dirs = [p.parent for p in base.glob("outputs/runs/*/*/.hydra")]
+    assert len(dirs) == 1, dirs
+    return dirs[0]
+
+
+def test_main_job_smoke_and_evaluate(tmp_path):
+    r = run_cli(["epochs=3", "optimizer.popsize=8", "world.ticks=200", "fitness.window=100"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    run = _run_dir(tmp_path)
+    summary = json.loads((run / "summary.json").read_text())
+    for key in ("best_fitness", "best_genome", "epochs", "stop_reason", "wall_seconds"):
+        assert key in summary
+    assert summary["epochs"] == 3 and 0 <= summary["best_fitness"] <= 1
+    history = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
+    assert [h["epoch"] for h in history] == [1, 2, 3]
+    assert len(history[0]["fitness"]) == 8
+    assert max(h["best"] for h in history) == pytest.approx(summary["best_fitness"])
+    assert (run / "outcmaes").is_dir() and not (tmp_path / "outcmaes").exists()
+    assert (run / ".hydra" / "config.yaml").is_file()
+
+    out = tmp_path / "eval.json"
+    r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=5", f"output={out}"], cwd=tmp_path,
+                module="swarmlab.evaluate")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads(out.read_text())
+    assert ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["circliness"]) == 5
+    assert ev["mean"] == pytest.approx(sum(ev["circliness"]) / 5)
+
+
+def test_same_seed_same_run(tmp_path):
+    args = ["epochs=2", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "seed=0", "progress=false"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    assert run_cli(args, cwd=a).returncode == 0
+    assert run_cli(args, cwd=b).returncode == 0
+    ha = [json.loads(x)["fitness"] for x in (_run_dir(a) / "history.jsonl").read_text().splitlines()]
+    hb = [json.loads(x)["fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
+    assert ha == hb
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["controller=nope"], "controller=nope: unknown controller; available:"),
+    (["world.n_agents=-4"], "world.n_agents: expected a positive integer"),
+    (["sensor.fov=7"], "sensor.fov: expected an angle in (0, 2 pi]"),
+    (["sensor.fov=0"], "sensor.fov"),
+    (["sensor.fovv=1"], "sensor.fovv"),
+])
+def test_bad_input_one_line_nonzero_no_summary(tmp_path, args, needle):
+    r = run_cli(args, cwd=tmp_path)
+    assert r.returncode != 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert not list(tmp_path.rglob("summary.json"))
+
+
+def test_missing_genome_file(tmp_path):
+    r = run_cli([f"genome={tmp_path / 'nope.json'}"], cwd=tmp_path, module="swarmlab.evaluate")
+    assert r.returncode != 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "nope.json" in lines[0] and "not found" in lines[0]
+    assert not list(tmp_path.rglob("*.json"))
+
+
+def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
+    import shutil
+
+    from conftest import ROOT
+
+    (tmp_path / "plugins").mkdir()
+    shutil.copy(ROOT / "plugins" / "dispersion.py", tmp_path / "plugins" / "dispersion.py")
+    r = run_cli(["fitness=dispersion", "fitness.target=0.4", "epochs=2", "optimizer.popsize=6",
+                 "world.ticks=100", "fitness.window=50", "progress=false"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
+    assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best_fitness"] <= 1
+    r = run_cli(["fitness=nope"], cwd=tmp_path)
+    assert "dispersion" in r.stderr and r.returncode != 0

@@ -1,0 +1,81 @@
+"""Every group option and every experiment preset composes and builds; bad values fail early."""
+from pathlib import Path
+
+import pytest
+
+from helpers import compose_cfg
+from swarmlab import experiment, registry
+from swarmlab.__main__ import check_choices, yaml_options
+from swarmlab.errors import ConfigError
+from swarmlab.paths import conf_dir
+
+
+def all_options():
+    for group in registry.GROUPS:
+        for name in sorted(set(registry.REGISTRIES[group].names()) | yaml_options(group)):
+            if not name.startswith("base_"):
+                yield group, name
+
+
+@pytest.mark.parametrize("group,name", list(all_options()))
+def test_every_group_option_composes(group, name):
+    cfg = compose_cfg([f"{group}={name}"])
+    configs = experiment.component_configs(cfg)
+    assert group in configs
+    registry.REGISTRIES[group].entry(configs[group].name)
+
+
+PRESETS = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_experiment_preset_builds_an_episode(preset):
+    cfg = compose_cfg([f"experiment={preset}"])
+    configs = experiment.component_configs(cfg)
+    ep = experiment.build_episode(configs)
+    assert ep.controller is not None
+
+
+def test_defaults_are_the_papers_table_one():
+    cfg = compose_cfg()
+    c = experiment.component_configs(cfg)
+    assert (c["world"].n_agents, c["world"].arena_size, c["world"].ticks) == (10, 1.2, 1000)
+    assert c["fitness"].window == 450
+    assert c["dynamics"].dt == pytest.approx(1 / 7.5)
+    assert (c["dynamics"].v_max, c["dynamics"].w_max) == (0.2, 2.0)
+    assert (c["sensor"].range, c["sensor"].fov, c["world"].agent_radius) == (3.6, 0.4, 0.075)
+    assert c["optimizer"].popsize == 100 and cfg.epochs == 1000
+    assert (c["controller"].name, c["optimizer"].name) == ("symbolic", "cmaes")
+
+
+def test_typo_fails_at_composition_naming_the_key():
+    with pytest.raises(Exception, match="fovv"):
+        compose_cfg(["sensor.fovv=1"])
+    with pytest.raises(Exception, match="n_agents"):
+        compose_cfg(["world.n_agents=many"])
+
+
+@pytest.mark.parametrize("override,field", [
+    ("world.n_agents=-1", "world.n_agents"),
+    ("sensor.fov=0", "sensor.fov"),
+    ("sensor.fov=6.5", "sensor.fov"),
+    ("sensor.mode=eyes", "sensor.mode"),
+    ("optimizer.popsize=1", "optimizer.popsize"),
+    ("fitness.window=2000", "fitness.window"),
+])
+def test_bad_values_name_the_field(override, field):
+    cfg = compose_cfg([override])
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        experiment.build_episode(experiment.component_configs(cfg))
+        registry.optimizers.build(cfg.optimizer, controller=None, seed=0)
+
+
+def test_unknown_component_lists_the_options():
+    with pytest.raises(ConfigError, match=r"controller=nope: unknown controller; available: .*symbolic"):
+        check_choices(["controller=nope"])
+    check_choices(["controller=symbolic", "-m", "seed=0,1"])
+
+
+def test_conf_is_found():
+    assert (conf_dir() / "config.yaml").is_file()
+    assert Path(conf_dir()).name == "conf"

@@ -1,0 +1,20 @@
+"""Paper-setting end-to-end runs (slow: minutes). They run in CI with the default command."""
+import json
+
+import pytest
+
+from conftest import run_cli
+
+
+@pytest.mark.slow
+def test_full_cmaes_run_mills_and_generalises(tmp_path):
+    r = run_cli(["epochs=300", "progress=false"], cwd=tmp_path, timeout=900)
+    assert r.returncode == 0, r.stderr
+    run = next(tmp_path.glob("outputs/runs/*/*/summary.json")).parent
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["best_fitness"] >= 0.97, summary
+    r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=100"], cwd=tmp_path, module="swarmlab.evaluate")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads((run / "evaluation_100.json").read_text())
+    assert len(ev["circliness"]) == 100
+    assert ev["median"] >= 0.95, ev["median"]
