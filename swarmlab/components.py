@@ -1,5 +1,6 @@
 """Imports every built-in component so each registers itself (plugins do the same)."""
 import swarmlab.config  # noqa: F401  top-level schema
+import swarmlab.controllers.snn  # noqa: F401
 import swarmlab.controllers.symbolic  # noqa: F401
 import swarmlab.decoders  # noqa: F401
 import swarmlab.dynamics  # noqa: F401

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from swarmlab.errors import check
 from swarmlab.registry import decoders
@@ -59,23 +60,25 @@ class RateDecoder:
         return decode_counts(p, np.asarray(counts, dtype=np.int64), v_max, w_max)
 
 
-def _bin(d: float, levels: int) -> float:
+@njit(cache=True)
+def bin_level(d, levels):
+    """d in [-1, 1] -> the nearest of `levels` equally spaced values in [-1, 1], ties toward zero."""
     if levels <= 0:
         return d
     step = 2.0 / (levels - 1)
     k = (d + 1.0) / step
-    # nearest level, ties toward zero
-    lo = np.floor(k)
+    lo = np.floor(k + 1e-9)  # counts are exact multiples of 1/cycles: guard float noise
     frac = k - lo
     centre = (levels - 1) / 2.0
-    if frac > 0.5 or (frac == 0.5 and abs(lo + 1 - centre) < abs(lo - centre)):
+    if frac > 0.5 + 1e-9 or (abs(frac - 0.5) <= 1e-9 and abs(lo + 1 - centre) < abs(lo - centre)):
         lo += 1
     return lo * step - 1.0
 
 
+@njit(cache=True)
 def decode_counts(p, counts, v_max, w_max):
     cycles = p[0]
     levels = int(p[7])
     dv = (counts[int(p[2])] - counts[int(p[1])]) / cycles
     dw = (counts[int(p[4])] - counts[int(p[3])]) / cycles
-    return p[5] * v_max * _bin(dv, levels), p[6] * w_max * _bin(dw, levels)
+    return p[5] * v_max * bin_level(dv, levels), p[6] * w_max * bin_level(dw, levels)

@@ -1,0 +1,128 @@
+"""A spiking neural network on every robot (the paper's SNN controller).
+
+Per tick and agent: the encoder turns the previous tick's sensor reading into input
+spikes, the Caspian processor runs `pre` cycles and then the decoder's counting window
+(10 cycles), and the decoder turns the output counts of that last run into (v, w).
+Each agent keeps its own processor state for the whole episode (never cleared).
+
+Genome: a `swarmlab.snn.network.Network` (TENNlab network JSON on disk). A population
+of networks is packed into padded arrays (`compile_networks`) and runs inside the same
+compiled batch episode as the symbolic controller.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from swarmlab.decoders import decode_counts
+from swarmlab.errors import ConfigError, check
+from swarmlab.registry import controllers
+from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
+from swarmlab.snn.processor import NetArrays, apply_spike, compile_networks, new_state, run_cycles
+
+
+@dataclass
+class SNNConfig:
+    name: str = "snn"
+    pre: int = 3  # cycles run before the counting window (the paper's text: 3; authors' later code: 5)
+    x86_wrap: bool = False  # emulate Caspian C++'s mod-32 leak shift on long idle gaps
+    network: str | None = None  # a fixed TENNlab network JSON (replay); None when evolving
+
+    def __post_init__(self) -> None:
+        check(self.pre >= 0, "controller.pre", "a non-negative number of cycles", self.pre)
+        if self.network is not None:
+            check(Path(self.network).is_file(), "controller.network", "an existing TENNlab network JSON file",
+                  self.network)
+
+
+@controllers.register("snn", SNNConfig)
+class SNNController:
+    kernel_module = "swarmlab.controllers.snn"
+    genome_kind = "network"
+
+    def __init__(self, cfg: SNNConfig, dynamics=None, encoder=None, decoder=None, **_):
+        if encoder is None or decoder is None:
+            raise ConfigError("controller=snn: needs an encoder and a decoder (groups `encoder`, `decoder`)")
+        self.cfg = cfg
+        self.encoder = encoder
+        self.decoder = decoder
+        self.v_max = dynamics.v_max if dynamics is not None else 0.2
+        self.w_max = dynamics.w_max if dynamics is not None else 2.0
+        self.params: CaspianParams = CASPIAN_PAPER_PARAMS
+
+    def template(self) -> Network:
+        """The network template: only the encoder's input and the decoder's output neurons."""
+        return Network.template(self.encoder.n_inputs, self.decoder.n_outputs, self.params)
+
+    def check_network(self, net: Network, source: str = "network") -> None:
+        if len(net.inputs) != self.encoder.n_inputs or len(net.outputs) != self.decoder.n_outputs:
+            raise ConfigError(
+                f"{source}: has {len(net.inputs)} inputs / {len(net.outputs)} outputs; the encoder and decoder "
+                f"need {self.encoder.n_inputs} / {self.decoder.n_outputs}"
+            )
+
+    def kernel_params(self, genomes) -> tuple:
+        nets = compile_networks(list(genomes))
+        misc = np.array([self.cfg.pre, self.v_max, self.w_max, 1.0 if self.cfg.x86_wrap else 0.0])
+        # a flat tuple of arrays: numba's parallel loop cannot take nested / named tuples
+        return (*nets, self.encoder.kernel_params(), self.decoder.kernel_params(), misc)
+
+    def genome_to_json(self, genome: Network) -> dict:
+        return genome.to_dict()
+
+    def genome_from_json(self, data: dict, source: str = "genome") -> Network:
+        try:
+            net = Network.from_dict(data, source=source)
+        except NetworkFormatError as exc:
+            raise ConfigError(str(exc)) from None
+        self.check_network(net, source)
+        return net
+
+    def save_network(self, genome: Network, path: Path) -> None:
+        genome.save(path)
+
+    def fixed_network(self) -> Network | None:
+        if self.cfg.network is None:
+            return None
+        try:
+            net = Network.load(self.cfg.network)
+        except NetworkFormatError as exc:
+            raise ConfigError(str(exc)) from None
+        self.check_network(net, self.cfg.network)
+        return net
+
+
+assert len(NetArrays._fields) == 14  # _unpack below spells the layout out
+
+
+@njit(cache=True, inline="always")
+def _unpack(p):
+    nets = NetArrays(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13])
+    return nets, p[14], p[15], p[16]  # encoder, decoder, misc (literal indices: heterogeneous tuple)
+
+
+@njit(cache=True)
+def init(p, c, n):
+    nets = _unpack(p)[0]
+    return new_state(nets, c, n), np.zeros((n, nets.outputs.shape[1]), np.int64)
+
+
+@njit(cache=True)
+def act(p, st, c, reading, v, w, n):
+    nets, enc, dec, misc = _unpack(p)
+    state, counts = st
+    pre = int(misc[0])
+    v_max, w_max = misc[1], misc[2]
+    x86 = misc[3] != 0.0
+    n_encode, charge = enc[1], enc[2]
+    window = int(dec[0])
+    for a in range(n):
+        h = reading[a]  # one-hot: sensor value h drives input neuron h
+        for k in range(n_encode):
+            apply_spike(nets, c, state, a, h, k, charge)
+        run_cycles(nets, c, state, a, pre, counts[a], x86)
+        run_cycles(nets, c, state, a, window, counts[a], x86)
+        v[a], w[a] = decode_counts(dec, counts[a], v_max, w_max)
