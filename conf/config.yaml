@@ -11,7 +11,7 @@ defaults:
   - fitness: circliness
   - optimizer: cmaes
   - evaluator: local
-  - logger: none
+  - logger: mlflow
   - experiment: null
   - _self_
 
@@ -19,6 +19,9 @@ seed: 0
 epochs: 1000
 
 hydra:
+  callbacks:
+    mlflow_sweep:  # one MLflow parent run per sweep, created before the jobs start
+      _target_: swarmlab.tracking.SweepCallback
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${controller.name}_${optimizer.name}_s${seed}
   sweep:

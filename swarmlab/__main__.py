@@ -71,7 +71,7 @@ def precompose(argv: list[str]) -> None:
     before any output directory or compute exists."""
     from hydra import compose, initialize_config_dir
 
-    from swarmlab.experiment import component_configs
+    from swarmlab.experiment import check_compatible, component_configs
     from swarmlab.paths import conf_dir
 
     overrides = [_first_of_sweep(a) for a in argv
@@ -82,7 +82,7 @@ def precompose(argv: list[str]) -> None:
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
     try:
-        component_configs(cfg)
+        check_compatible(component_configs(cfg))
     except ConfigError:
         raise
     except Exception as exc:

@@ -52,6 +52,18 @@ def component_configs(cfg: DictConfig) -> dict[str, Any]:
     return out
 
 
+def check_compatible(configs: dict[str, Any]) -> None:
+    """An optimiser evolves one kind of genome; the controller must take that kind."""
+    opt = registry.optimizers.entry(configs["optimizer"].name).cls
+    ctrl = registry.controllers.entry(configs["controller"].name).cls
+    want, have = getattr(opt, "genome_kind", None), getattr(ctrl, "genome_kind", None)
+    if want and have and want != have:
+        raise ConfigError(
+            f"optimizer={configs['optimizer'].name}: evolves {want} genomes, but controller={configs['controller'].name} "
+            f"takes {have} genomes; pick a matching pair (symbolic+cmaes, snn+eons)"
+        )
+
+
 def build_episode(configs: dict[str, Any]) -> Episode:
     world = registry.worlds.build(configs["world"])
     dynamics = registry.dynamics.build(configs["dynamics"])
@@ -102,14 +114,14 @@ class Experiment:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.configs = component_configs(cfg)  # validation happens here, before any compute
-        top = registry.REGISTRIES  # noqa: F841
+        check_compatible(self.configs)
+        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
         self.episode = build_episode(self.configs)
         self.evaluator = registry.evaluators.build(self.configs["evaluator"])
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
             output_dir=self.run_dir, template=self.episode.controller,
         )
-        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
         self.history_path = self.run_dir / "history.jsonl"
         self.checkpoint_path = self.run_dir / "checkpoint.pkl"
         self.epoch = 0

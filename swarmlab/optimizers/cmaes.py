@@ -42,6 +42,8 @@ def pycma_seed(seed: int) -> int:
 
 @optimizers.register("cmaes", CMAESConfig)
 class CMAES:
+    genome_kind = "vector"
+
     def __init__(self, cfg: CMAESConfig, controller, seed: int, output_dir: Path | None = None, **_):
         import cma  # slow import (scipy, matplotlib): only when used
 
