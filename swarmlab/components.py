@@ -9,6 +9,7 @@ import swarmlab.evaluators  # noqa: F401
 import swarmlab.fitness  # noqa: F401
 import swarmlab.loggers  # noqa: F401
 import swarmlab.optimizers.cmaes  # noqa: F401
+import swarmlab.optimizers.eons  # noqa: F401
 import swarmlab.sensors  # noqa: F401
 import swarmlab.tracking  # noqa: F401
 import swarmlab.world  # noqa: F401

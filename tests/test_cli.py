@@ -14,7 +14,7 @@ def _run_dir(base: Path) -> Path:
 
 
 def test_main_job_smoke_and_evaluate(tmp_path):
-    r = run_cli(["epochs=3", "optimizer.popsize=8", "world.ticks=200", "fitness.window=100"], cwd=tmp_path)
+    r = run_cli(["epochs=3", "optimizer.popsize=8", "world.ticks=200", "fitness.window=100", "logger=none"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     run = _run_dir(tmp_path)
     summary = json.loads((run / "summary.json").read_text())
@@ -38,7 +38,7 @@ def test_main_job_smoke_and_evaluate(tmp_path):
 
 
 def test_same_seed_same_run(tmp_path):
-    args = ["epochs=2", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "seed=0", "progress=false"]
+    args = ["epochs=2", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "seed=0", "progress=false", "logger=none"]
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir(), b.mkdir()
     assert run_cli(args, cwd=a).returncode == 0
@@ -79,7 +79,7 @@ def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
     (tmp_path / "plugins").mkdir()
     shutil.copy(ROOT / "plugins" / "dispersion.py", tmp_path / "plugins" / "dispersion.py")
     r = run_cli(["fitness=dispersion", "fitness.target=0.4", "epochs=2", "optimizer.popsize=6",
-                 "world.ticks=100", "fitness.window=50", "progress=false"], cwd=tmp_path)
+                 "world.ticks=100", "fitness.window=50", "progress=false", "logger=none"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
     assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best_fitness"] <= 1

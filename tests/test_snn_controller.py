@@ -1,0 +1,87 @@
+"""The SNN controller inside the compiled episode, against the processor run tick by tick."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from helpers import episode_for
+from swarmlab.decoders import RateConfig, RateDecoder
+from swarmlab.snn.network import Network
+from swarmlab.snn.processor import Processor
+
+
+@pytest.fixture
+def seven(shared_data):
+    return Network.load(shared_data / "networks" / "authors_mill_7node.json")
+
+
+def test_rate_decoder_values():
+    d = RateDecoder(RateConfig())
+    assert d.decode([0, 9, 2, 0], 0.2, 2.0) == pytest.approx((0.18, -0.4))
+    assert d.decode([10, 0, 0, 10], 0.2, 2.0) == pytest.approx((-0.2, 2.0))
+    flipped = RateDecoder(RateConfig(sign_v=-1, v_pair=[1, 0]))
+    assert flipped.decode([0, 9, 2, 0], 0.2, 2.0)[0] == pytest.approx(0.18)
+
+
+def test_rate3_decoder_has_three_values():
+    d = RateDecoder(RateConfig(levels=3))
+    seen = set()
+    for a in range(11):
+        for b in range(11):
+            v, w = d.decode([a, b, b, a], 0.2, 2.0)
+            seen.add((round(v, 9), round(w, 9)))
+    assert {v for v, _ in seen} == {-0.2, 0.0, 0.2}
+    assert {w for _, w in seen} == {-2.0, 0.0, 2.0}
+    assert d.decode([0, 5, 0, 6], 0.2, 2.0) == pytest.approx((0.0, 2.0))  # ties (half the window) go to 0
+
+
+@pytest.mark.parametrize("pre", [3, 5])
+def test_episode_matches_processor_tick_by_tick(seven, pre):
+    ep, _ = episode_for(["controller=snn", f"controller.pre={pre}", "world.ticks=120", "fitness.window=60"])
+    res = ep.run([seven], spawn_seeds=[4], record=True)
+    traj = res.trajectory[0, 0]  # [T, N, 4]
+    dt, dec = 1 / 7.5, RateDecoder(RateConfig())
+    for agent in (0, 7):
+        proc = Processor(seven, pre=pre)
+        prev_reading, prev_heading = 0, ep.world.spawn([4])[1][0, agent]
+        for t in range(traj.shape[0]):
+            counts = proc.tick(prev_reading)
+            _, w = dec.decode(counts, 0.2, 2.0)
+            assert traj[t, agent, 2] - prev_heading == pytest.approx(w * dt, abs=1e-12)
+            prev_reading, prev_heading = int(traj[t, agent, 3]), traj[t, agent, 2]
+
+
+@pytest.mark.parametrize("pre", [3, 5])
+def test_authors_seven_node_network_mills(seven, pre):
+    ep, _ = episode_for(["controller=snn", f"controller.pre={pre}"])
+    res = ep.run([seven], spawn_seeds=[0, 1, 2, 3])
+    assert res.scores.min() > 0.95, res.scores
+
+
+def test_population_of_networks_in_one_batch(seven, shared_data):
+    big = Network.load(shared_data / "networks" / "authors_mill_52node.json")
+    ep, _ = episode_for(["controller=snn", "world.ticks=200", "fitness.window=100"])
+    both = ep.run([seven, big, seven])
+    alone = ep.run([big])
+    assert np.array_equal(both.series[1], alone.series[0])  # padding to the larger network changes nothing
+    assert np.array_equal(both.series[0], both.series[2])
+
+
+def test_evaluate_replays_a_tennlab_network(tmp_path, shared_data):
+    out = tmp_path / "ev.json"
+    r = run_cli([f"genome={shared_data / 'networks' / 'authors_mill_7node.json'}", "seeds=3", "controller.pre=5",
+                 f"output={out}"], cwd=tmp_path, module="swarmlab.evaluate")
+    assert r.returncode == 0, r.stderr
+    ev = json.loads(out.read_text())
+    assert ev["controller"] == "snn" and min(ev["circliness"]) > 0.95
+
+
+def test_malformed_network_one_line(tmp_path, shared_data):
+    data = json.loads((shared_data / "networks" / "authors_mill_7node.json").read_text())
+    data["Edges"][0]["to"] = 99
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    r = run_cli([f"genome={bad}", "seeds=2"], cwd=tmp_path, module="swarmlab.evaluate")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode != 0 and len(lines) == 1 and "bad.json" in lines[0] and "99" in lines[0]
