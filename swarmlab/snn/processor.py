@@ -38,9 +38,9 @@ idx   field           dtype / shape     meaning
 1     last_event      int64[A, M]       cycle of the last incoming event, -1 = never
 2     ring_weight     int64[A, R, M]    events due at cycle t (slot t & (R-1)) for neuron m:
                                         0 = none, else EVENT_BIAS + summed weight
-3     ring_targets    int32[A, R, M]    the neurons with an event in that slot (ring_count of them)
+3     ring_targets    uint32[A, R, M]   the neurons with an event in that slot (ring_count of them)
 4     ring_count      int64[A, R]
-5     candidates      int64[A, M]       neurons over threshold after this cycle's events: they
+5     candidates      uint32[A, M]       neurons over threshold after this cycle's events: they
                                         are the queued neurons checked in the next fire phase
 6     n_candidates    int64[A]
 7     fired           int64[A, M]       neurons that fired in the latest cycle
@@ -217,9 +217,9 @@ def new_state(net, c, n_agents):
         np.zeros((n_agents, M), np.int64),
         np.full((n_agents, M), -1, np.int64),
         np.zeros((n_agents, R, M), np.int64),
-        np.zeros((n_agents, R, M), np.int32),
+        np.zeros((n_agents, R, M), np.uint32),
         np.zeros((n_agents, R), np.int64),
-        np.zeros((n_agents, M), np.int64),
+        np.zeros((n_agents, M), np.uint32),
         np.zeros(n_agents, np.int64),
         np.zeros((n_agents, M), np.int64),
         np.zeros(n_agents, np.int64),
@@ -239,24 +239,24 @@ def reset_state(state, a):
     state.now[a] = 0
 
 
-@nb.njit(cache=True, inline="always")
-def _schedule(ring_weight, ring_targets, ring_count, slot, m, w):
+@nb.njit(cache=True)
+def _schedule(state, a, slot, m, w):
     # Events for the same (cycle, neuron) are summed.  This is exact: Caspian refreshes (leaks,
     # clamps) a neuron once, at its first event of the cycle, then adds each weight; the fire
     # check happens only in the next cycle's fire phase, on the final charge.  A neuron queued on
     # the way (over, then back under) does not fire, and a final charge over threshold implies it
     # was queued, so only the sum matters.  The bias marks "has an event" even for a sum of 0
     # (weight-0 events still refresh, i.e. leak, the neuron).
-    acc = ring_weight[slot, m]
+    acc = state.ring_weight[a, slot, m]
     if acc == 0:
-        k = ring_count[slot]
-        ring_targets[slot, k] = m
-        ring_count[slot] = k + 1
+        k = state.ring_count[a, slot]
+        state.ring_targets[a, slot, k] = m
+        state.ring_count[a, slot] = k + 1
         acc = EVENT_BIAS
-    ring_weight[slot, m] = acc + w
+    state.ring_weight[a, slot, m] = acc + w
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _leak(charge, gap, leak, x86_wrap):
     """Caspian's lump leak of `charge` over `gap` cycles with tau = 2**leak (leak >= 0)."""
     m = -charge if charge < 0 else charge
@@ -276,52 +276,59 @@ def _leak(charge, gap, leak, x86_wrap):
     return -m if charge < 0 else m
 
 
-@nb.njit(cache=True, inline="always")
-def _cycle(t, nc, thr, leak, axon_delay, edge_ptr, edge_dst, edge_weight, edge_delay, out_index,
-           charge, last_event, ring_weight, ring_targets, ring_count, candidates, fired, counts, x86_wrap):
-    """One cycle at time t for one agent (arguments are that agent's / network's rows).
+@nb.njit(cache=True)
+def _cycle(net, c, state, a, counts, x86_wrap):
+    """One cycle of agent a at t = now[a]; output fires are added to counts.
 
-    nc = neurons queued in cycle t-1 (candidates[:nc]); returns (queued now, fired now).
+    Full arrays are indexed directly (per-agent views would cost reference counting per call),
+    and loaded indices are cast to unsigned, which spares numba's negative-index wraparound.
     """
-    mask = ring_count.shape[0] - 1
-    # 1. Fire phase: neurons queued last cycle that are still over threshold.
+    t = state.now[a]
+    mask = state.ring_count.shape[1] - 1
+    # 1. Fire phase.  Every queued neuron is still over threshold: it was queued on its final
+    # charge of cycle t-1 (each neuron is processed once a cycle) and nothing changed it since.
     nf = 0
-    for k in range(nc):
-        m = candidates[k]
-        if charge[m] > thr[m]:
-            charge[m] = 0
-            fired[nf] = m
-            nf += 1
-            o = out_index[m]
-            if o >= 0:
-                counts[o] += 1
-            base = t + axon_delay[m]
-            for e in range(edge_ptr[m], edge_ptr[m + 1]):
-                _schedule(ring_weight, ring_targets, ring_count, (base + edge_delay[e]) & mask, edge_dst[e], edge_weight[e])
+    for k in range(state.n_candidates[a]):
+        m = state.candidates[a, k]
+        state.charge[a, m] = 0
+        state.fired[a, nf] = m
+        nf += 1
+        o = net.out_index[c, m]
+        if o >= 0:
+            counts[np.uint64(o)] += 1
+        base = t + net.axon_delay[c, m]
+        for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + 1]):
+            _schedule(
+                state, a, np.uint64((base + net.edge_delay[c, e]) & mask), np.uint32(net.edge_dst[c, e]),
+                net.edge_weight[c, e],
+            )
+    state.n_fired[a] = nf
     # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
-    slot = t & mask
+    slot = np.uint64(t & mask)
     nc = 0
-    for k in range(ring_count[slot]):
-        m = ring_targets[slot, k]
-        w = ring_weight[slot, m] - EVENT_BIAS
-        ring_weight[slot, m] = 0
-        q = charge[m]
-        lk = leak[m]
-        if lk >= 0 and q != 0 and last_event[m] >= 0:
-            q = _leak(q, t - last_event[m], lk, x86_wrap)
-        last_event[m] = t
+    for k in range(state.ring_count[a, slot]):
+        m = state.ring_targets[a, slot, k]
+        w = state.ring_weight[a, slot, m] - EVENT_BIAS
+        state.ring_weight[a, slot, m] = 0
+        q = state.charge[a, m]
+        lk = net.leak[c, m]
+        # A charge of 0 leaks to 0; a neuron that never had an event has charge 0.
+        if lk >= 0 and q != 0:
+            q = _leak(q, t - state.last_event[a, m], lk, x86_wrap)
+        state.last_event[a, m] = t
         # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
         if q > INT16_MAX:
             q = INT16_MAX
         elif q < INT16_MIN:
             q = INT16_MIN
         q += w
-        charge[m] = q
-        if q > thr[m]:
-            candidates[nc] = m
+        state.charge[a, m] = q
+        if q > net.threshold[c, m]:
+            state.candidates[a, nc] = m
             nc += 1
-    ring_count[slot] = 0
-    return nc, nf
+    state.ring_count[a, slot] = 0
+    state.n_candidates[a] = nc
+    state.now[a] = t + 1
 
 
 @nb.njit(cache=True)
@@ -332,27 +339,7 @@ def apply_spike(net, c, state, a, input_index, offset, charge):
     if offset < 0 or offset > MAX_INPUT_OFFSET:
         raise ValueError("apply_spike: offset outside [0, MAX_INPUT_OFFSET]")
     mask = state.ring_count.shape[1] - 1
-    _schedule(state.ring_weight[a], state.ring_targets[a], state.ring_count[a], (state.now[a] + offset) & mask,
-              net.inputs[c, input_index], charge)
-
-
-@nb.njit(cache=True, inline="always")
-def _advance(net, c, state, a, n_cycles, counts, x86_wrap):
-    """n_cycles cycles of agent a, adding output fires to counts."""
-    thr, leak, axon_delay, out_index = net.threshold[c], net.leak[c], net.axon_delay[c], net.out_index[c]
-    edge_ptr, edge_dst, edge_weight, edge_delay = net.edge_ptr[c], net.edge_dst[c], net.edge_weight[c], net.edge_delay[c]
-    charge, last_event, candidates, fired = state.charge[a], state.last_event[a], state.candidates[a], state.fired[a]
-    ring_weight, ring_targets, ring_count = state.ring_weight[a], state.ring_targets[a], state.ring_count[a]
-    t = state.now[a]
-    nc = state.n_candidates[a]
-    nf = state.n_fired[a]
-    for _ in range(n_cycles):
-        nc, nf = _cycle(t, nc, thr, leak, axon_delay, edge_ptr, edge_dst, edge_weight, edge_delay, out_index,
-                        charge, last_event, ring_weight, ring_targets, ring_count, candidates, fired, counts, x86_wrap)
-        t += 1
-    state.now[a] = t
-    state.n_candidates[a] = nc
-    state.n_fired[a] = nf
+    _schedule(state, a, np.uint64((state.now[a] + offset) & mask), np.uint32(net.inputs[c, input_index]), charge)
 
 
 @nb.njit(cache=True)
@@ -360,7 +347,8 @@ def run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run."""
     for o in range(counts.shape[0]):
         counts[o] = 0
-    _advance(net, c, state, a, n_cycles, counts, x86_wrap)
+    for _ in range(n_cycles):
+        _cycle(net, c, state, a, counts, x86_wrap)
 
 
 @nb.njit(cache=True)
@@ -370,7 +358,7 @@ def run_cycles_traced(net, c, state, a, n_cycles, counts, spikes, charges, x86_w
     for o in range(counts.shape[0]):
         counts[o] = 0
     for k in range(n_cycles):
-        _advance(net, c, state, a, 1, counts, x86_wrap)
+        _cycle(net, c, state, a, counts, x86_wrap)
         for j in range(n):
             spikes[k, j] = False
             charges[k, j] = state.charge[a, j]

@@ -1,0 +1,100 @@
+"""Processor speed: microseconds per agent-tick (pre + 10 cycles) for the authors' networks.
+
+swarmlab's compiled processor runs many agents x ticks in one compiled call (after a warm-up call);
+caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor sequences, fixed seed.
+
+    .venv/bin/python bench/bench_processor.py [--agents 10] [--ticks 2000] [--pre 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+
+from swarmlab.snn.network import Network
+from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, reset_state, run_cycles
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "networks"
+NETWORKS = ["authors_mill_7node.json", "authors_mill_52node.json"]
+
+
+# No cache: numba's cache does not notice edits to the processor kernels this one inlines.
+@nb.njit(cache=False)
+def _episode(net, c, state, sensors, pre, run_len, counts):
+    """One swarm episode: every tick, every agent runs its own copy of network c."""
+    n_agents, n_ticks = sensors.shape
+    scratch = np.zeros(counts.shape[1], np.int64)
+    for a in range(n_agents):
+        reset_state(state, a)
+    total = 0
+    for t in range(n_ticks):
+        for a in range(n_agents):
+            for j in range(10):
+                apply_spike(net, c, state, a, sensors[a, t], j, ENCODER_CHARGE)
+            run_cycles(net, c, state, a, pre, scratch)
+            run_cycles(net, c, state, a, run_len, counts[a])
+            total += counts[a, 0] + counts[a, 1] + counts[a, 2] + counts[a, 3]
+    return total
+
+
+def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int) -> tuple[float, int]:
+    arrays = compile_networks([net])
+    state = new_state(arrays, 0, sensors.shape[0])
+    counts = np.zeros((sensors.shape[0], 4), np.int64)
+    spikes = _episode(arrays, 0, state, sensors[:, :10], pre, 10, counts)  # warm-up (compile)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        spikes = _episode(arrays, 0, state, sensors, pre, 10, counts)
+        best = min(best, time.perf_counter() - t0)
+    return best / sensors.size * 1e6, int(spikes)
+
+
+def bench_caspyan(net: Network, sensors: np.ndarray, pre: int) -> tuple[float, int]:
+    import casPYan
+
+    procs = []
+    for _ in range(sensors.shape[0]):
+        p = casPYan.Processor()
+        p.load_json(net.to_dict())
+        procs.append(p)
+    total = 0
+    t0 = time.perf_counter()
+    for t in range(sensors.shape[1]):
+        for a, p in enumerate(procs):
+            for j in range(10):
+                casPYan.apply_spike(p.inputs[sensors[a, t]], 1.0, j)
+            p.run(pre)
+            p.run(10)
+            total += sum(o.fires for o in p.outputs)
+    return (time.perf_counter() - t0) / sensors.size * 1e6, total
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--agents", type=int, default=10)
+    ap.add_argument("--ticks", type=int, default=2000, help="ticks per agent for swarmlab")
+    ap.add_argument("--caspyan-ticks", type=int, default=50, help="ticks per agent for caspyan")
+    ap.add_argument("--pre", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+
+    rng = np.random.default_rng(12345)
+    sensors = rng.integers(0, 2, size=(args.agents, args.ticks)).astype(np.int64)
+    print(f"{args.agents} agents, pre={args.pre} (+10 cycles a tick); swarmlab {args.ticks} ticks x best of "
+          f"{args.repeats}, caspyan {args.caspyan_ticks} ticks; numba threads unused (one core)")
+    print(f"{'network':<28}{'swarmlab us/agent-tick':>24}{'caspyan us/agent-tick':>24}{'ratio':>10}")
+    for name in NETWORKS:
+        net = Network.load(DATA / name)
+        ours, _ = bench_swarmlab(net, sensors, args.pre, args.repeats)
+        theirs, _ = bench_caspyan(net, sensors[:, : args.caspyan_ticks], args.pre)
+        label = f"{name} ({net.num_neurons}n/{net.num_synapses}e)"
+        print(f"{label:<28}{ours:>24.3f}{theirs:>24.1f}{theirs / ours:>9.0f}x")
+
+
+if __name__ == "__main__":
+    main()
