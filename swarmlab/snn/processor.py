@@ -40,12 +40,10 @@ idx   field           dtype / shape     meaning
                                         0 = none, else EVENT_BIAS + summed weight
 3     ring_targets    uint32[A, R, M]   the neurons with an event in that slot (ring_count of them)
 4     ring_count      int64[A, R]
-5     candidates      uint32[A, M]       neurons over threshold after this cycle's events: they
-                                        are the queued neurons checked in the next fire phase
+5     candidates      uint32[A, M]      neurons over threshold after the latest cycle's events:
+                                        Caspian's queued neurons, which fire in the next cycle
 6     n_candidates    int64[A]
-7     fired           int64[A, M]       neurons that fired in the latest cycle
-8     n_fired         int64[A]
-9     now             int64[A]          the next cycle to simulate
+7     now             int64[A]          the next cycle to simulate
 ====  ==============  ================  ====================================================
 
 ``R`` (``ring_size``) is the smallest power of two (>= 16) above ``max(max_delay[c],
@@ -122,8 +120,6 @@ class State(NamedTuple):
     ring_count: np.ndarray
     candidates: np.ndarray
     n_candidates: np.ndarray
-    fired: np.ndarray
-    n_fired: np.ndarray
     now: np.ndarray
 
 
@@ -221,8 +217,6 @@ def new_state(net, c, n_agents):
         np.zeros((n_agents, R), np.int64),
         np.zeros((n_agents, M), np.uint32),
         np.zeros(n_agents, np.int64),
-        np.zeros((n_agents, M), np.int64),
-        np.zeros(n_agents, np.int64),
         np.zeros(n_agents, np.int64),
     )
 
@@ -235,7 +229,6 @@ def reset_state(state, a):
     state.ring_weight[a, :, :] = 0
     state.ring_count[a, :] = 0
     state.n_candidates[a] = 0
-    state.n_fired[a] = 0
     state.now[a] = 0
 
 
@@ -277,22 +270,19 @@ def _leak(charge, gap, leak, x86_wrap):
 
 
 @nb.njit(cache=True)
-def _cycle(net, c, state, a, counts, x86_wrap):
-    """One cycle of agent a at t = now[a]; output fires are added to counts.
+def _cycle(net, c, state, a, t, nc, counts, x86_wrap):
+    """Cycle t of agent a; nc neurons were queued in cycle t-1.  Returns the number queued now.
 
-    Full arrays are indexed directly (per-agent views would cost reference counting per call),
-    and loaded indices are cast to unsigned, which spares numba's negative-index wraparound.
+    Output fires are added to counts.  Full arrays are indexed directly (per-agent views would
+    cost reference counting per call), and loaded indices are cast to unsigned, which spares
+    numba's negative-index wraparound.
     """
-    t = state.now[a]
     mask = state.ring_count.shape[1] - 1
     # 1. Fire phase.  Every queued neuron is still over threshold: it was queued on its final
     # charge of cycle t-1 (each neuron is processed once a cycle) and nothing changed it since.
-    nf = 0
-    for k in range(state.n_candidates[a]):
+    for k in range(nc):
         m = state.candidates[a, k]
         state.charge[a, m] = 0
-        state.fired[a, nf] = m
-        nf += 1
         o = net.out_index[c, m]
         if o >= 0:
             counts[np.uint64(o)] += 1
@@ -302,7 +292,6 @@ def _cycle(net, c, state, a, counts, x86_wrap):
                 state, a, np.uint64((base + net.edge_delay[c, e]) & mask), np.uint32(net.edge_dst[c, e]),
                 net.edge_weight[c, e],
             )
-    state.n_fired[a] = nf
     # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
     slot = np.uint64(t & mask)
     nc = 0
@@ -327,8 +316,7 @@ def _cycle(net, c, state, a, counts, x86_wrap):
             state.candidates[a, nc] = m
             nc += 1
     state.ring_count[a, slot] = 0
-    state.n_candidates[a] = nc
-    state.now[a] = t + 1
+    return nc
 
 
 @nb.njit(cache=True)
@@ -347,23 +335,37 @@ def run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run."""
     for o in range(counts.shape[0]):
         counts[o] = 0
+    t = state.now[a]
+    nc = state.n_candidates[a]
     for _ in range(n_cycles):
-        _cycle(net, c, state, a, counts, x86_wrap)
+        nc = _cycle(net, c, state, a, t, nc, counts, x86_wrap)
+        t += 1
+    state.now[a] = t
+    state.n_candidates[a] = nc
 
 
 @nb.njit(cache=True)
 def run_cycles_traced(net, c, state, a, n_cycles, counts, spikes, charges, x86_wrap=False):
-    """run_cycles, also recording per cycle which neurons fired (spikes[k, m]) and the stored charges."""
+    """run_cycles, also recording per cycle which neurons fired (spikes[k, m]) and the stored charges.
+
+    The neurons queued before a cycle are exactly those that fire in it.
+    """
     n = net.n_nodes[c]
     for o in range(counts.shape[0]):
         counts[o] = 0
+    t = state.now[a]
+    nc = state.n_candidates[a]
     for k in range(n_cycles):
-        _cycle(net, c, state, a, counts, x86_wrap)
         for j in range(n):
             spikes[k, j] = False
+        for j in range(nc):
+            spikes[k, state.candidates[a, j]] = True
+        nc = _cycle(net, c, state, a, t, nc, counts, x86_wrap)
+        t += 1
+        for j in range(n):
             charges[k, j] = state.charge[a, j]
-        for j in range(state.n_fired[a]):
-            spikes[k, state.fired[a, j]] = True
+    state.now[a] = t
+    state.n_candidates[a] = nc
 
 
 @nb.njit(cache=True)
