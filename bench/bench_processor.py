@@ -87,13 +87,13 @@ def main() -> None:
     sensors = rng.integers(0, 2, size=(args.agents, args.ticks)).astype(np.int64)
     print(f"{args.agents} agents, pre={args.pre} (+10 cycles a tick); swarmlab {args.ticks} ticks x best of "
           f"{args.repeats}, caspyan {args.caspyan_ticks} ticks; numba threads unused (one core)")
-    print(f"{'network':<28}{'swarmlab us/agent-tick':>24}{'caspyan us/agent-tick':>24}{'ratio':>10}")
+    print(f"{'network':<36}{'swarmlab us/agent-tick':>24}{'caspyan us/agent-tick':>24}{'ratio':>10}")
     for name in NETWORKS:
         net = Network.load(DATA / name)
         ours, _ = bench_swarmlab(net, sensors, args.pre, args.repeats)
         theirs, _ = bench_caspyan(net, sensors[:, : args.caspyan_ticks], args.pre)
         label = f"{name} ({net.num_neurons}n/{net.num_synapses}e)"
-        print(f"{label:<28}{ours:>24.3f}{theirs:>24.1f}{theirs / ours:>9.0f}x")
+        print(f"{label:<36}{ours:>24.3f}{theirs:>24.1f}{theirs / ours:>9.0f}x")
 
 
 if __name__ == "__main__":

@@ -245,3 +245,16 @@ def test_int16_clamp_on_refresh():
     p.apply_spike(0, 0, 0, normalized=False)
     p.run(1)
     assert p.neuron_charges()[0] == -32768
+
+
+def test_leak_enable_off_disables_every_leak():
+    """Leak_Enable = false in the processor params: leak exponents are ignored."""
+    from swarmlab.snn.network import CaspianParams
+
+    net = Network.template(1, 0, params=CaspianParams(leak_enable=False), threshold=127, leak=0)
+    net.outputs = [0]
+    p = Processor(net)
+    p.apply_spike(0, 0, 100, normalized=False)
+    p.apply_spike(0, 5, 0, normalized=False)
+    p.run(6)
+    assert p.neuron_charges()[0] == 100
