@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmlab import cache_root, source_key
 from swarmlab import world as world_module
 
 TEMPLATE = '''\
@@ -76,7 +77,7 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, spawn_key, radius, passe
 
 def kernel_dir() -> Path:
     d = os.environ.get("SWARMLAB_KERNEL_DIR")
-    return Path(d) if d else Path.home() / ".cache" / "swarmlab" / "kernels"
+    return Path(d) if d else cache_root() / "kernels"
 
 
 def _source_digest(module_name: str) -> bytes:
@@ -92,6 +93,7 @@ def assemble_kernel(dynamics: str, sensor: str, controller: str, fitness: str):
     """The batch kernel for these component modules (compiled on first call, cached on disk)."""
     parts = dict(dynamics=dynamics, sensor=sensor, controller=controller, fitness=fitness)
     h = hashlib.sha256(TEMPLATE.encode())
+    h.update(source_key().encode())  # swarmlab itself (functions the components inline)
     for name in (dynamics, sensor, controller, fitness, world_module.__name__):
         h.update(name.encode())
         h.update(_source_digest(name))

@@ -8,13 +8,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _kernel_cache(tmp_path_factory):
-    # keep generated episode kernels of the test run out of the user's cache
-    os.environ.setdefault("SWARMLAB_KERNEL_DIR", str(tmp_path_factory.mktemp("kernels")))
-    yield
-
-
 @pytest.fixture
 def shared_data():
     if not SHARED.is_dir():
