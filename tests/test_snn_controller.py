@@ -85,3 +85,14 @@ def test_malformed_network_one_line(tmp_path, shared_data):
     r = run_cli([f"genome={bad}", "seeds=2"], cwd=tmp_path, module="swarmlab.evaluate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "bad.json" in lines[0] and "99" in lines[0]
+
+
+@pytest.mark.parametrize("pre", [3, 5])
+def test_episode_equals_caspyan_driven_episode(seven, pre):
+    pytest.importorskip("casPYan")
+    from oracles import caspyan_episode
+
+    ep, _ = episode_for(["controller=snn", f"controller.pre={pre}", "world.ticks=150", "fitness.window=100"])
+    ours = ep.run([seven], spawn_seeds=[2]).scores[0, 0]
+    _, theirs = caspyan_episode(ep, seven, pre, seed=2)
+    assert ours == theirs
