@@ -76,8 +76,7 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, spawn_key, radius, passe
 
 
 def kernel_dir() -> Path:
-    d = os.environ.get("SWARMLAB_KERNEL_DIR")
-    return Path(d) if d else cache_root() / "kernels"
+    return cache_root() / "kernels"
 
 
 def _source_digest(module_name: str) -> bytes:
