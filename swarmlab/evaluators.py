@@ -85,12 +85,15 @@ class JoblibEvaluator:
 
         return joblib.parallel_config(backend=self.cfg.backend)
 
+    def _n_chunks(self) -> int:
+        return self.cfg.n_jobs
+
     def evaluate(self, episode, genomes, spawn_seeds=None, record=False) -> EpisodeResult:
         import joblib
 
-        chunks = [list(c) for c in np.array_split(np.arange(len(genomes)), self.cfg.n_jobs) if len(c)]
+        chunks = [list(c) for c in np.array_split(np.arange(len(genomes)), self._n_chunks()) if len(c)]
         with self._backend():
-            results = joblib.Parallel(n_jobs=self.cfg.n_jobs)(
+            results = joblib.Parallel(n_jobs=len(chunks))(
                 joblib.delayed(_run_chunk)(episode.spec, [genomes[i] for i in c], spawn_seeds, record,
                                            self.cfg.threads_per_job)
                 for c in chunks
@@ -109,6 +112,11 @@ class DaskConfig:
     threads_per_job: int = 1
     chunks: int = 0  # 0: one chunk per worker
 
+    def __post_init__(self) -> None:
+        check(self.n_workers >= 1, "evaluator.n_workers", "a positive integer", self.n_workers)
+        check(self.threads_per_job >= 1, "evaluator.threads_per_job", "a positive integer", self.threads_per_job)
+        check(self.chunks >= 0, "evaluator.chunks", "a non-negative integer (0 = one per worker)", self.chunks)
+
 
 @evaluators.register("dask", DaskConfig)
 class DaskEvaluator(JoblibEvaluator):
@@ -125,25 +133,14 @@ class DaskEvaluator(JoblibEvaluator):
             self.cluster = LocalCluster(n_workers=cfg.n_workers, threads_per_worker=1, processes=True,
                                         host="127.0.0.1", dashboard_address=None)
             self.client = Client(self.cluster)
-        n = cfg.chunks or max(1, len(self.client.scheduler_info()["workers"]))
-        self.cfg_jobs = n
 
     def _backend(self):
         import joblib
 
         return joblib.parallel_config(backend="dask")
 
-    def evaluate(self, episode, genomes, spawn_seeds=None, record=False) -> EpisodeResult:
-        import joblib
-
-        chunks = [list(c) for c in np.array_split(np.arange(len(genomes)), self.cfg_jobs) if len(c)]
-        with self._backend():
-            results = joblib.Parallel(n_jobs=len(chunks))(
-                joblib.delayed(_run_chunk)(episode.spec, [genomes[i] for i in c], spawn_seeds, record,
-                                           self.cfg.threads_per_job)
-                for c in chunks
-            )
-        return _concat(results)
+    def _n_chunks(self) -> int:
+        return self.cfg.chunks or max(1, len(self.client.scheduler_info()["workers"]))
 
     def close(self) -> None:
         self.client.close()
