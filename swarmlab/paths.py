@@ -1,15 +1,12 @@
-"""Where swarmlab finds its config tree: `conf/` of a checkout, else the installed `swarmlab.conf`."""
+"""Where swarmlab finds its config tree: `conf/` of a checkout, else `swarmlab/conf` of an installed wheel."""
 from __future__ import annotations
 
-import importlib.resources
 from pathlib import Path
 
 
 def conf_dir() -> Path:
-    checkout = Path(__file__).resolve().parents[1] / "conf"
-    if (checkout / "config.yaml").is_file():
-        return checkout
-    installed = Path(str(importlib.resources.files("swarmlab.conf")))
-    if (installed / "config.yaml").is_file():
-        return installed
-    raise FileNotFoundError(f"swarmlab config tree not found (looked in {checkout} and {installed})")
+    here = Path(__file__).resolve().parent
+    for candidate in (here.parent / "conf", here / "conf"):  # checkout / editable install, then wheel
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    raise FileNotFoundError(f"swarmlab config tree not found (looked in {here.parent / 'conf'} and {here / 'conf'})")
