@@ -27,7 +27,14 @@ hydra:
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  help:
+    app_name: swarmlab
+    header: |-
+      swarmlab: evolve local rules that make a robot swarm show an emergent behaviour.
+      Pick a component with group=option (base_* entries are the schemas YAML options extend),
+      override any value with key=value, sweep with -m key=a,b,c.
   job:
+    name: swarmlab
     chdir: false
     config:
       override_dirname:
