@@ -20,6 +20,8 @@ epochs: 1000
 
 hydra:
   callbacks:
+    warm_kernels:  # compile the episode kernel once before parallel jobs load it
+      _target_: swarmlab.sweep.WarmKernels
     mlflow_sweep:  # one MLflow parent run per sweep, created before the jobs start
       _target_: swarmlab.tracking.SweepCallback
   run:

@@ -57,6 +57,9 @@ class SNNController:
         """The network template: only the encoder's input and the decoder's output neurons."""
         return Network.template(self.encoder.n_inputs, self.decoder.n_outputs, self.params)
 
+    def example_genome(self) -> Network:
+        return self.template()
+
     def check_network(self, net: Network, source: str = "network") -> None:
         if len(net.inputs) != self.encoder.n_inputs or len(net.outputs) != self.decoder.n_outputs:
             raise ConfigError(

@@ -59,6 +59,9 @@ class SymbolicController:
     def kernel_params(self, genomes) -> tuple:
         return (np.ascontiguousarray(self.actions(genomes)),)
 
+    def example_genome(self) -> np.ndarray:
+        return np.full(self.n_genes, 0.5)
+
     def genome_to_json(self, genome) -> dict:
         g = [float(x) for x in np.asarray(genome, dtype=float)]
         a = self.actions([g])[0]

@@ -1,0 +1,27 @@
+"""Hydra callback run once before a sweep's jobs start: compile the episode kernel.
+
+Several processes compiling the same numba kernel into an empty on-disk cache at once
+have crashed numba (issues #10128, #4807); compiling it once in the parent first means
+every job only loads the cached machine code.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+
+class WarmKernels(Callback):
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        import swarmlab.components  # noqa: F401
+        from swarmlab import experiment
+        from swarmlab.plugins import load_plugins
+
+        load_plugins()
+        try:
+            configs = experiment.component_configs(config)
+            episode = experiment.build_episode(configs)
+        except Exception:
+            return  # the jobs report bad configs themselves, one line each
+        episode.run([episode.controller.example_genome()], spawn_seeds=[0])
