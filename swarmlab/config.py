@@ -15,6 +15,7 @@ class SwarmlabConfig:
     seed: int = 0  # optimiser seed (spawn seeds live in world.spawn_seeds)
     epochs: int = 1000  # at most this many epochs
     progress: bool = True  # progress bar per epoch
+    figures: bool = True  # write figures/ at the end of the run
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
     resume: Any = None  # path of a checkpoint / run directory to continue from
     world: Any = MISSING

@@ -210,6 +210,8 @@ class Experiment:
                 stop_reason = "epochs"
             self.write_best()
             self.save_checkpoint()
+            if cfg.get("figures", True):
+                self.write_figures()
             summary = self.write_summary(stop_reason)
             status = "FINISHED"
             return summary
@@ -228,6 +230,17 @@ class Experiment:
         atomic_write_json(self.run_dir / "best_genome.json", controller.genome_to_json(genome))
         if hasattr(controller, "save_network"):
             controller.save_network(genome, self.run_dir / "best_network.json")
+
+    def write_figures(self) -> None:
+        import warnings
+
+        from swarmlab.plots import write_figures
+
+        try:
+            genome, _ = self.optimizer.best
+            write_figures(self.run_dir, self.episode, genome, self.configs["world"].spawn_seeds[0])
+        except Exception as exc:  # figures are a convenience: never lose a finished run over them
+            warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
     def write_summary(self, stop_reason: str) -> dict:
         genome, fitness = self.optimizer.best

@@ -27,6 +27,7 @@ def test_main_job_smoke_and_evaluate(tmp_path):
     assert max(h["best"] for h in history) == pytest.approx(summary["best_fitness"])
     assert (run / "outcmaes").is_dir() and not (tmp_path / "outcmaes").exists()
     assert (run / ".hydra" / "config.yaml").is_file()
+    assert (run / "figures" / "fitness.png").is_file() and (run / "figures" / "episode.png").is_file()
 
     out = tmp_path / "eval.json"
     r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=5", f"output={out}"], cwd=tmp_path,

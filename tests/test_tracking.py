@@ -32,7 +32,7 @@ def test_run_records_params_tags_metrics_artifacts(tmp_path):
     for key in ("mean", "min", "max", "best_so_far", "epoch_seconds"):
         assert len(c.get_metric_history(run.info.run_id, key)) == 3
     arts = {a.path for a in c.list_artifacts(run.info.run_id)}
-    assert {"history.jsonl", "best_genome.json", "summary.json", ".hydra"} <= arts
+    assert {"history.jsonl", "best_genome.json", "summary.json", ".hydra", "figures"} <= arts
     local = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
     assert run.data.metrics["best_so_far"] == pytest.approx(local["best_fitness"])
 
