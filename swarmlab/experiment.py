@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from swarmlab import registry
 from swarmlab.episode import Episode
@@ -68,8 +68,8 @@ def build_episode(configs: dict[str, Any]) -> Episode:
     world = registry.worlds.build(configs["world"])
     dynamics = registry.dynamics.build(configs["dynamics"])
     sensor = registry.sensors.build(configs["sensor"])
-    encoder = registry.encoders.build(configs["encoder"]) if "encoder" in configs and registry.encoders.names() else None
-    decoder = registry.decoders.build(configs["decoder"]) if "decoder" in configs and registry.decoders.names() else None
+    encoder = registry.encoders.build(configs["encoder"]) if "encoder" in configs else None
+    decoder = registry.decoders.build(configs["decoder"]) if "decoder" in configs else None
     controller = registry.controllers.build(configs["controller"], dynamics=dynamics, encoder=encoder, decoder=decoder)
     fitness = registry.fitnesses.build(configs["fitness"], ticks=world.cfg.ticks)
     episode = Episode(world, dynamics, sensor, controller, fitness)
@@ -273,7 +273,3 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     if resume:
         exp.restore(Path(str(resume)))
     return exp.run()
-
-
-def to_container(cfg: DictConfig) -> dict:
-    return OmegaConf.to_container(cfg, resolve=True)

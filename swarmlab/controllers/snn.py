@@ -29,13 +29,9 @@ class SNNConfig:
     name: str = "snn"
     pre: int = 3  # cycles run before the counting window (the paper's text: 3; authors' later code: 5)
     x86_wrap: bool = False  # emulate Caspian C++'s mod-32 leak shift on long idle gaps
-    network: str | None = None  # a fixed TENNlab network JSON (replay); None when evolving
 
     def __post_init__(self) -> None:
         check(self.pre >= 0, "controller.pre", "a non-negative number of cycles", self.pre)
-        if self.network is not None:
-            check(Path(self.network).is_file(), "controller.network", "an existing TENNlab network JSON file",
-                  self.network)
 
 
 @controllers.register("snn", SNNConfig)
@@ -86,16 +82,6 @@ class SNNController:
 
     def save_network(self, genome: Network, path: Path) -> None:
         genome.save(path)
-
-    def fixed_network(self) -> Network | None:
-        if self.cfg.network is None:
-            return None
-        try:
-            net = Network.load(self.cfg.network)
-        except NetworkFormatError as exc:
-            raise ConfigError(str(exc)) from None
-        self.check_network(net, self.cfg.network)
-        return net
 
 
 assert len(NetArrays._fields) == 14  # _unpack below spells the layout out
