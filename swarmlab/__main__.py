@@ -1,6 +1,7 @@
 """`python -m swarmlab [group=option ...] [key=value ...]` -- run one experiment (or a sweep with -m)."""
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -66,6 +67,28 @@ def one_line(exc: Exception) -> str:
     return lines[0]
 
 
+def check_writable(key: str, directory: Path) -> None:
+    """The run's output directory must be creatable: fail before Hydra writes anything.
+    Directories made by the probe are removed again."""
+    directory = directory.absolute()
+    made = []
+    probe = directory
+    while not probe.exists():
+        made.append(probe)
+        probe = probe.parent
+    try:
+        for d in reversed(made):
+            d.mkdir()
+        if not os.access(directory, os.W_OK | os.X_OK) or not directory.is_dir():
+            raise OSError("not writable")
+    except OSError as exc:
+        raise ConfigError(f"{key}: cannot create output directory {directory} ({exc.strerror or exc})") from None
+    finally:
+        for d in made:
+            if d.is_dir():
+                d.rmdir()
+
+
 def precompose(argv: list[str]) -> None:
     """Compose and validate once before Hydra starts, so bad input fails in one line
     before any output directory or compute exists."""
@@ -74,11 +97,16 @@ def precompose(argv: list[str]) -> None:
     from swarmlab.experiment import check_compatible, component_configs
     from swarmlab.paths import conf_dir
 
+    multirun = any(a in ("-m", "--multirun") for a in argv)
     overrides = [_first_of_sweep(a) for a in argv
-                 if "=" in a and not a.startswith("-") and not a.lstrip("+~").startswith("hydra")]
+                 if "=" in a and not a.startswith("-")]
     try:
         with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-            cfg = compose("config", overrides=overrides)
+            cfg = compose("config", overrides=overrides, return_hydra_config=True)
+            key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+            check_writable(key, Path(str(cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir)))
+    except ConfigError:
+        raise
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
     try:

@@ -58,13 +58,23 @@ def test_unreachable_tracking_uri_fails_before_compute(tmp_path):
     assert not list(tmp_path.rglob("history.jsonl")) and not list(tmp_path.rglob("summary.json"))
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes through read-only permissions")
-def test_unwritable_output_directory(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
-    r = run_cli(SMALL + ["logger=none", f"hydra.run.dir={ro / 'run'}"], cwd=tmp_path)
-    assert r.returncode != 0
+@pytest.mark.parametrize("how", ["file-in-the-way", "read-only"])
+def test_unwritable_output_directory(tmp_path, how):
+    if how == "read-only":
+        if os.geteuid() == 0:
+            pytest.skip("root writes through read-only permissions")
+        blocked = tmp_path / "ro"
+        blocked.mkdir()
+        blocked.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    else:
+        blocked = tmp_path / "file"
+        blocked.write_text("keep me")
+    r = run_cli(SMALL + ["logger=none", f"hydra.run.dir={blocked / 'run'}"], cwd=tmp_path)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode != 0 and len(lines) == 1 and "hydra.run.dir" in lines[0], r.stderr
+    assert not list(tmp_path.rglob("summary.json")) and not list(tmp_path.rglob("history.jsonl"))
+    if how == "file-in-the-way":
+        assert blocked.read_text() == "keep me"
 
 
 def test_unwritable_store_one_line(tmp_path):
