@@ -78,7 +78,6 @@ class JoblibConfig:
 class JoblibEvaluator:
     def __init__(self, cfg: JoblibConfig, **_):
         self.cfg = cfg
-        self._parallel = None
 
     def _backend(self):
         import joblib

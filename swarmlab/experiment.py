@@ -136,7 +136,6 @@ class Experiment:
             "optimizer": self.optimizer.state(),
             "wall_seconds": self.wall_seconds(),
             "run_id": self.run_id,
-            "history_lines": self.epoch,
         }
         tmp = self.checkpoint_path.with_name(f".checkpoint.{os.getpid()}.tmp")
         tmp.write_bytes(pickle.dumps(state))
@@ -159,7 +158,7 @@ class Experiment:
         self.run_id = state.get("run_id")
         # history past the checkpoint belongs to epochs that will be re-run
         if self.history_path.exists():
-            lines = self.history_path.read_text().splitlines()[: state["history_lines"]]
+            lines = self.history_path.read_text().splitlines()[:epoch]
             atomic_write_text(self.history_path, "".join(line + "\n" for line in lines))
 
     def wall_seconds(self) -> float:

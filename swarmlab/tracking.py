@@ -32,7 +32,7 @@ DEFAULT_ARTIFACTS = "outputs/mlartifacts"
 PARENT_ENV = "SWARMLAB_MLFLOW_PARENT"
 COMPONENT_TAGS = ("controller", "optimizer", "encoder", "decoder", "fitness", "sensor", "dynamics", "world", "evaluator")
 ARTIFACTS = (".hydra/config.yaml", ".hydra/overrides.yaml", "history.jsonl", "best_genome.json", "best_network.json",
-             "summary.json", "evaluation_100.json")
+             "summary.json")
 
 
 @dataclass
@@ -106,7 +106,7 @@ def git_commit() -> str | None:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent,
                              capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or None if out.returncode == 0 else None
+        return (out.stdout.strip() or None) if out.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         return None
 
@@ -129,7 +129,7 @@ class MlflowLogger:
         self.run_id: str | None = None
 
     def start(self, cfg: DictConfig, run_dir: Path, configs: dict, run_id: str | None = None) -> str:
-        from mlflow.entities import Metric, Param, RunTag  # noqa: F401
+        from mlflow.entities import Param
         from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
         if run_id:  # resume: continue the same run

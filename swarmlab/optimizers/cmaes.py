@@ -85,9 +85,6 @@ class CMAES:
     def best(self) -> tuple[np.ndarray, float]:
         return self._best
 
-    def population_stats(self) -> dict:
-        return {"sigma": float(self.es.sigma)}
-
     # pycma samples through numpy's global generator, so an exact resume restores it too
     def state(self) -> dict:
         return {"es": pickle.dumps(self.es), "best": self._best, "np_global": np.random.get_state()}
