@@ -23,16 +23,15 @@ import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 MILLER = [0.8, 0.5, 0.85, 0.4]  # a milling genome (normalised)
 
 
 def episode(n_agents: int, ticks: int = 1000):
-    from helpers import episode_for
+    from swarmlab.assembly import episode_for
 
     side = 1.2 * math.sqrt(n_agents / 10)
-    ep, _ = episode_for([f"world.n_agents={n_agents}", f"world.arena_size={side}", f"world.ticks={ticks}"])
+    ep = episode_for([f"world.n_agents={n_agents}", f"world.arena_size={side}", f"world.ticks={ticks}"])
     return ep
 
 

@@ -19,7 +19,6 @@ import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 DATA = ROOT.parent / "shared" / "data" / "networks"
 
 
@@ -41,13 +40,13 @@ def main() -> None:
     ap.add_argument("--pre", type=int, default=3)
     ap.add_argument("--no-caspyan", action="store_true")
     args = ap.parse_args()
-    from helpers import episode_for
-    from oracles import caspyan_episode
+    from swarmlab.assembly import episode_for
+    from swarmlab.oracles import caspyan_episode
 
     from swarmlab.snn.network import Network
 
     cores = numba.config.NUMBA_NUM_THREADS
-    ep, _ = episode_for(["controller=snn", f"controller.pre={args.pre}"])
+    ep = episode_for(["controller=snn", f"controller.pre={args.pre}"])
     print(f"SNN episodes: N=10, T=1000, pre={args.pre}; {cores} cores; budget 8 ms per episode per core")
     print(f"{'network':<26}{'1 core ms/ep':>14}{f'{cores} cores ms/ep':>16}{'caspyan ms/ep':>16}{'ratio':>9}"
           f"{'circliness swarmlab / caspyan':>32}")

@@ -17,21 +17,20 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--epochs", type=int, default=200)
     args = ap.parse_args()
-    from helpers import compose_cfg
+    from swarmlab.assembly import compose as compose_cfg
 
-    from swarmlab import experiment, registry
+    from swarmlab import assembly, registry
 
     with tempfile.TemporaryDirectory() as d:
         os.chdir(d)
         cfg = compose_cfg(["logger=mlflow"])
-        configs = experiment.component_configs(cfg)
+        configs = assembly.component_configs(cfg)
         t0 = time.perf_counter()
         logger = registry.loggers.build(configs["logger"])
         run_dir = Path(d) / "run"

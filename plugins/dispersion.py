@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Fitness
 from swarmlab.errors import check
 from swarmlab.registry import fitnesses
 
@@ -28,12 +29,14 @@ class DispersionConfig:
 
 
 @fitnesses.register("dispersion", DispersionConfig)
-class Dispersion:
+class Dispersion(Fitness):
     kernel_module = __name__
     n_features = 1
     feature_names = ("nearest_error",)
 
-    def __init__(self, cfg: DispersionConfig, ticks: int | None = None):
+    def __init__(self, cfg: DispersionConfig, world=None, **_):
+        if world is not None:
+            check(cfg.window <= world.ticks, "fitness.window", f"at most world.ticks = {world.ticks}", cfg.window)
         self.cfg = cfg
 
     def kernel_params(self) -> np.ndarray:
@@ -45,7 +48,7 @@ class Dispersion:
 
 
 @njit(cache=True)
-def tick(p, x, y, heading, n, out):
+def tick(p, x, y, hx, hy, n, out):
     total = 0.0
     for i in range(n):
         best = np.inf

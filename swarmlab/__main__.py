@@ -94,7 +94,7 @@ def precompose(argv: list[str]) -> None:
     before any output directory or compute exists."""
     from hydra import compose, initialize_config_dir
 
-    from swarmlab.experiment import check_compatible, component_configs
+    from swarmlab.assembly import check_compatible, component_configs
     from swarmlab.paths import conf_dir
 
     multirun = any(a in ("-m", "--multirun") for a in argv)
@@ -138,17 +138,15 @@ def main(argv: list[str] | None = None) -> None:
 
     argv = sys.argv[1:] if argv is None else argv
     try:
-        import swarmlab.components  # noqa: F401  built-ins register themselves
         from swarmlab.paths import conf_dir
-        from swarmlab.plugins import load_plugins, plugin_conf_dirs
+        from swarmlab.registry import load_components
 
-        load_plugins()
+        load_components()
         check_choices(argv)
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))
-    extra = [f"hydra.searchpath=[{','.join('file://' + str(d) for d in plugin_conf_dirs())}]"] if plugin_conf_dirs() else []
-    sys.argv = [sys.argv[0], *argv, *extra]
+    sys.argv = [sys.argv[0], *argv]
     hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
 
 

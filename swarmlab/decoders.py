@@ -1,5 +1,8 @@
 """Spike decoders: output fire counts of the last run -> (v, w).
 
+Compiled part: `decode(p, counts, v_max, w_max) -> (v, w)`, counts[o] = fires of output
+o in the tick's counting window (`window` cycles).
+
 `rate`: r_o = count_o / cycles in [0, 1]; v = sign_v * v_max * (r[v_pair[1]] - r[v_pair[0]]),
 w = sign_w * w_max * (r[w_pair[1]] - r[w_pair[0]]) with 0-based outputs, as in the authors'
 code (21 values each for 10 cycles).
@@ -8,8 +11,7 @@ d = r1 - r0 in [-1, 1] is rounded to the nearest of `levels` equally spaced valu
 [-1, 1], ties toward zero; levels = 3 gives v in {-v_max, 0, v_max} and
 w in {-w_max, 0, w_max}, i.e. a pair moves only when one output out-fires the other by
 more than half the window.
-The compiled SNN controller reads `kernel_params()`:
-[cycles, v0, v1, w0, w1, sign_v, sign_w, levels] (floats).
+`kernel_params()`: [cycles, v0, v1, w0, w1, sign_v, sign_w, levels] (floats).
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Decoder
 from swarmlab.errors import check
 from swarmlab.registry import decoders
 
@@ -36,28 +39,29 @@ class RateConfig:
         check(self.cycles >= 1, "decoder.cycles", "a positive integer", self.cycles)
         for key in ("v_pair", "w_pair"):
             pair = list(getattr(self, key))
-            check(len(pair) == 2 and all(0 <= o < 4 for o in pair) and pair[0] != pair[1],
-                  f"decoder.{key}", "two distinct output indices in 0..3", pair)
+            check(len(pair) == 2 and all(isinstance(o, int) and o >= 0 for o in pair) and pair[0] != pair[1],
+                  f"decoder.{key}", "two distinct output indices >= 0", pair)
         check(self.sign_v in (-1.0, 1.0), "decoder.sign_v", "+1 or -1", self.sign_v)
         check(self.sign_w in (-1.0, 1.0), "decoder.sign_w", "+1 or -1", self.sign_w)
         check(self.levels == 0 or self.levels >= 2, "decoder.levels", "0 (off) or an integer >= 2", self.levels)
 
 
 @decoders.register("rate", RateConfig)
-class RateDecoder:
-    n_outputs = 4
+class RateDecoder(Decoder):
+    kernel_module = "swarmlab.decoders"
 
     def __init__(self, cfg: RateConfig, **_):
         self.cfg = cfg
+        self.n_outputs = 1 + max(*cfg.v_pair, *cfg.w_pair)  # the paper's pairs (0, 1), (2, 3): 4 outputs
+        self.window = cfg.cycles
 
     def kernel_params(self) -> np.ndarray:
         c = self.cfg
         return np.array([c.cycles, *c.v_pair, *c.w_pair, c.sign_v, c.sign_w, c.levels], dtype=np.float64)
 
-    def decode(self, counts, v_max: float, w_max: float) -> tuple[float, float]:
-        """Reference (numpy) decoding of one tick's counts; the kernel does the same."""
-        p = self.kernel_params()
-        return decode_counts(p, np.asarray(counts, dtype=np.int64), v_max, w_max)
+    def decode_counts(self, counts, v_max: float, w_max: float) -> tuple[float, float]:
+        """One tick's counts -> (v, w), from Python (the compiled `decode` itself)."""
+        return decode(self.kernel_params(), np.asarray(counts, dtype=np.int64), v_max, w_max)
 
 
 @njit(cache=True)
@@ -76,7 +80,7 @@ def bin_level(d, levels):
 
 
 @njit(cache=True)
-def decode_counts(p, counts, v_max, w_max):
+def decode(p, counts, v_max, w_max):
     cycles = p[0]
     levels = int(p[7])
     dv = (counts[int(p[2])] - counts[int(p[1])]) / cycles

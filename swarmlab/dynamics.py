@@ -1,4 +1,5 @@
-"""Agent dynamics. The compiled episode calls `step(params, x, y, heading, v, w, n)`."""
+"""Agent dynamics. The compiled episode calls `step(params, x, y, heading, hx, hy, v, w, n)`;
+hx, hy hold cos / sin of the headings, kept up to date here (one sin / cos per agent per tick)."""
 from __future__ import annotations
 
 import math
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Dynamics
 from swarmlab.errors import check
 from swarmlab.registry import dynamics
 
@@ -25,12 +27,12 @@ class UnicycleConfig:
 
 
 @dynamics.register("unicycle", UnicycleConfig)
-class Unicycle:
+class Unicycle(Dynamics):
     """Forward-Euler unicycle with clipped controls (the paper's equations)."""
 
     kernel_module = "swarmlab.dynamics"
 
-    def __init__(self, cfg: UnicycleConfig):
+    def __init__(self, cfg: UnicycleConfig, **_):
         self.cfg = cfg
         self.v_max = cfg.v_max
         self.w_max = cfg.w_max
@@ -40,13 +42,16 @@ class Unicycle:
 
 
 @njit(cache=True)
-def step(p, x, y, heading, v, w, n):
+def step(p, x, y, heading, hx, hy, v, w, n):
     v_max = p[0]
     w_max = p[1]
     dt = p[2]
     for i in range(n):
         vi = min(max(v[i], -v_max), v_max)
         wi = min(max(w[i], -w_max), w_max)
-        x[i] += vi * math.cos(heading[i]) * dt
-        y[i] += vi * math.sin(heading[i]) * dt
-        heading[i] += wi * dt
+        x[i] += vi * hx[i] * dt
+        y[i] += vi * hy[i] * dt
+        if wi != 0.0:
+            heading[i] += wi * dt
+            hx[i] = math.cos(heading[i])
+            hy[i] = math.sin(heading[i])

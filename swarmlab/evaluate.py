@@ -55,44 +55,55 @@ def load_genome_file(path: Path) -> dict:
 
 
 def compose_config(genome_path: Path, data: dict, overrides: list[str]):
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
+    """The run's own config when the genome sits in a run directory, else the defaults
+    (controller=snn for a TENNlab network); `key=value` / `group=option` overrides on top."""
+    from swarmlab.assembly import compose, run_config
 
-    from swarmlab.paths import conf_dir
+    run_dir = genome_path.parent
+    if (run_dir / ".hydra" / "config.yaml").is_file():
+        from omegaconf import OmegaConf
 
-    run_cfg = genome_path.parent / ".hydra" / "config.yaml"
-    if run_cfg.is_file():
-        cfg = OmegaConf.load(run_cfg)
-        if overrides:
-            cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([o.lstrip("+") for o in overrides]))
+        cfg = run_config(run_dir)
+        for o in overrides:
+            key, _, value = o.lstrip("+").partition("=")
+            if key in registry_groups() and "." not in key:
+                # a group choice replaces the whole group config with that option's defaults
+                cfg[key] = compose([f"{key}={value}"])[key]
+            else:
+                cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([f"{key}={value}"]))
         return cfg
     if "Nodes" in data and not any(o.startswith("controller=") for o in overrides):
         overrides = ["controller=snn", *overrides]
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        return compose("config", overrides=overrides)
+    return compose(overrides)
+
+
+def registry_groups() -> tuple[str, ...]:
+    from swarmlab.registry import GROUPS
+
+    return GROUPS
 
 
 def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
-    import swarmlab.components  # noqa: F401
-    from swarmlab import experiment, registry
-    from swarmlab.plugins import load_plugins
+    from swarmlab import assembly, registry
 
-    load_plugins()
     data = load_genome_file(genome_path)
     cfg = compose_config(genome_path, data, overrides)
-    configs = experiment.component_configs(cfg)
-    episode = experiment.build_episode(configs)
+    configs = assembly.component_configs(cfg)
+    episode = assembly.build_episode(configs)
     genome = episode.controller.genome_from_json(data, source=str(genome_path))
     evaluator = registry.evaluators.build(configs["evaluator"])
     t0 = time.perf_counter()
-    result = evaluator.evaluate(episode, [genome], spawn_seeds=seeds)
-    evaluator.close()
+    try:
+        result = evaluator.evaluate(episode, [genome], spawn_seeds=seeds)
+    finally:
+        evaluator.close()
     scores = result.scores[0]
     return {
         "genome": str(genome_path),
         "controller": configs["controller"].name,
+        "fitness": episode.fitness.label,
         "seeds": seeds,
-        "circliness": [float(s) for s in scores],
+        "scores": [float(s) for s in scores],
         "mean": float(np.mean(scores)),
         "median": float(np.median(scores)),
         "std": float(np.std(scores)),
@@ -103,7 +114,7 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from swarmlab.experiment import atomic_write_json
+    from swarmlab.files import atomic_write_json
 
     argv = sys.argv[1:] if argv is None else argv
     try:
@@ -121,7 +132,8 @@ def main(argv: list[str] | None = None) -> None:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"swarmlab.evaluate: error: {msg}", file=sys.stderr)
         sys.exit(2)
-    print(f"circliness over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, median {report['median']:.4f} -> {out}")
+    print(f"{report['fitness']} over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, "
+          f"median {report['median']:.4f} -> {out}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmlab.contracts import Evaluator
 from swarmlab.episode import EpisodeResult
 from swarmlab.errors import check
 from swarmlab.registry import evaluators
@@ -34,17 +35,13 @@ class LocalConfig:
 
 
 @evaluators.register("local", LocalConfig)
-class LocalEvaluator:
+class LocalEvaluator(Evaluator):
     def __init__(self, cfg: LocalConfig, **_):
         self.cfg = cfg
         _set_threads(cfg.threads)
 
     def evaluate(self, episode, genomes, spawn_seeds=None, record=False) -> EpisodeResult:
         return episode.run(genomes, spawn_seeds, record=record)
-
-    def close(self) -> None:
-        pass
-
 
 def _concat(results: list[EpisodeResult]) -> EpisodeResult:
     traj = [r.trajectory for r in results]
@@ -56,7 +53,7 @@ def _concat(results: list[EpisodeResult]) -> EpisodeResult:
 
 
 def _run_chunk(spec, genomes, spawn_seeds, record, threads):
-    from swarmlab.experiment import episode_from_spec
+    from swarmlab.assembly import episode_from_spec
 
     _set_threads(threads)
     return episode_from_spec(spec).run(genomes, spawn_seeds, record=record)
@@ -75,7 +72,7 @@ class JoblibConfig:
 
 
 @evaluators.register("joblib", JoblibConfig)
-class JoblibEvaluator:
+class JoblibEvaluator(Evaluator):
     def __init__(self, cfg: JoblibConfig, **_):
         self.cfg = cfg
 
@@ -98,9 +95,6 @@ class JoblibEvaluator:
                 for c in chunks
             )
         return _concat(results)
-
-    def close(self) -> None:
-        pass
 
 
 @dataclass

@@ -16,82 +16,15 @@ import json
 import os
 import pickle
 import time
-from dataclasses import asdict
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
 
 from swarmlab import registry
-from swarmlab.episode import Episode
+from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
-
-EPISODE_GROUPS = ("world", "dynamics", "sensor", "encoder", "decoder", "controller", "fitness")
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def atomic_write_json(path: Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
-
-
-def component_configs(cfg: DictConfig) -> dict[str, Any]:
-    """Typed (validated) dataclass config of every group; raises ConfigError naming the field."""
-    from swarmlab.config import SwarmlabConfig
-
-    SwarmlabConfig(seed=cfg.seed, epochs=cfg.epochs, checkpoint_every=cfg.checkpoint_every)
-    out = {}
-    for group in registry.GROUPS:
-        if group in cfg and cfg[group] is not None:
-            out[group] = registry.REGISTRIES[group].config_object(cfg[group])
-    return out
-
-
-def check_compatible(configs: dict[str, Any]) -> None:
-    """An optimiser evolves one kind of genome; the controller must take that kind."""
-    opt = registry.optimizers.entry(configs["optimizer"].name).cls
-    ctrl = registry.controllers.entry(configs["controller"].name).cls
-    want, have = getattr(opt, "genome_kind", None), getattr(ctrl, "genome_kind", None)
-    if want and have and want != have:
-        raise ConfigError(
-            f"optimizer={configs['optimizer'].name}: evolves {want} genomes, but controller={configs['controller'].name} "
-            f"takes {have} genomes; pick a matching pair (symbolic+cmaes, snn+eons)"
-        )
-
-
-def build_episode(configs: dict[str, Any]) -> Episode:
-    world = registry.worlds.build(configs["world"])
-    dynamics = registry.dynamics.build(configs["dynamics"])
-    sensor = registry.sensors.build(configs["sensor"])
-    encoder = registry.encoders.build(configs["encoder"]) if "encoder" in configs else None
-    decoder = registry.decoders.build(configs["decoder"]) if "decoder" in configs else None
-    controller = registry.controllers.build(configs["controller"], dynamics=dynamics, encoder=encoder, decoder=decoder)
-    fitness = registry.fitnesses.build(configs["fitness"], ticks=world.cfg.ticks)
-    episode = Episode(world, dynamics, sensor, controller, fitness)
-    episode.spec = {g: asdict(configs[g]) for g in EPISODE_GROUPS if g in configs}
-    return episode
-
-
-_EPISODES: dict[str, Episode] = {}
-
-
-def episode_from_spec(spec: dict) -> Episode:
-    """Rebuild an episode in a worker process from its plain-dict spec (cached per process)."""
-    from swarmlab.plugins import load_plugins
-    import swarmlab.components  # noqa: F401
-
-    load_plugins()
-    key = json.dumps(spec, sort_keys=True, default=str)
-    if key not in _EPISODES:
-        configs = {g: registry.REGISTRIES[g].config_object(dict(v)) for g, v in spec.items()}
-        _EPISODES[key] = build_episode(configs)
-    return _EPISODES[key]
-
+from swarmlab.files import atomic_write_json, atomic_write_text
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -187,7 +120,7 @@ class Experiment:
                     t3 = time.perf_counter()
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
-                    extra = self.optimizer.epoch_stats() if hasattr(self.optimizer, "epoch_stats") else {}
+                    extra = self.optimizer.epoch_stats()
                     times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                              "wall_seconds": self.wall_seconds()}
                     record = _epoch_record(self.epoch, result.fitness, best_fitness, times, extra)
@@ -227,8 +160,7 @@ class Experiment:
         genome, _ = self.optimizer.best
         controller = self.episode.controller
         atomic_write_json(self.run_dir / "best_genome.json", controller.genome_to_json(genome))
-        if hasattr(controller, "save_network"):
-            controller.save_network(genome, self.run_dir / "best_network.json")
+        controller.save_extra(genome, self.run_dir)
 
     def write_figures(self) -> None:
         import warnings

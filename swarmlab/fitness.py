@@ -1,6 +1,6 @@
 """Fitness metrics.
 
-A fitness has a compiled per-tick part, `tick(params, x, y, heading, n, out)`, that
+A fitness has a compiled per-tick part, `tick(params, x, y, hx, hy, n, out)`, that
 writes `n_features` numbers for the tick into `out` (the episode keeps the whole
 per-tick series, for plots), and a numpy `reduce(series) -> scores` over the
 series of every episode. Higher is better.
@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Fitness
 from swarmlab.errors import check
 from swarmlab.registry import fitnesses
 
@@ -36,14 +37,14 @@ class CirclinessConfig:
 
 
 @fitnesses.register("circliness", CirclinessConfig)
-class Circliness:
+class Circliness(Fitness):
     kernel_module = "swarmlab.fitness"
     n_features = 2
     feature_names = ("fatness", "tangentness")
 
-    def __init__(self, cfg: CirclinessConfig, ticks: int | None = None):
-        if ticks is not None:
-            check(cfg.window <= ticks, "fitness.window", f"at most world.ticks = {ticks}", cfg.window)
+    def __init__(self, cfg: CirclinessConfig, world=None, **_):
+        if world is not None:
+            check(cfg.window <= world.ticks, "fitness.window", f"at most world.ticks = {world.ticks}", cfg.window)
         self.cfg = cfg
 
     def kernel_params(self) -> np.ndarray:
@@ -56,7 +57,7 @@ class Circliness:
 
 
 @njit(cache=True)
-def tick(p, x, y, heading, n, out):
+def tick(p, x, y, hx, hy, n, out):
     mx = 0.0
     my = 0.0
     for i in range(n):
@@ -75,6 +76,6 @@ def tick(p, x, y, heading, n, out):
         r2_max = max(r2_max, r2)
         if r2 > 0.0:
             # |cos(theta - angle(d))| = |h . d| / |d|
-            tangent += abs(math.cos(heading[i]) * dx + math.sin(heading[i]) * dy) / math.sqrt(r2)
+            tangent += abs(hx[i] * dx + hy[i] * dy) / math.sqrt(r2)
     out[FATNESS] = 1.0 - r2_min / r2_max if r2_max > 0.0 else 1.0
     out[TANGENTNESS] = tangent / n

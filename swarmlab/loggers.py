@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from swarmlab.contracts import Logger
 from swarmlab.registry import loggers
 
 
@@ -15,15 +16,5 @@ class NoLoggerConfig:
 
 
 @loggers.register("none", NoLoggerConfig)
-class NoLogger:
-    def __init__(self, cfg: NoLoggerConfig, **_):
-        self.cfg = cfg
-
-    def start(self, cfg, run_dir, configs, run_id=None):
-        return run_id
-
-    def log_epoch(self, epoch: int, record: dict) -> None:
-        pass
-
-    def finish(self, status: str, run_dir) -> None:
-        pass
+class NoLogger(Logger):
+    """Keeps only the local files (the contract's defaults do nothing)."""

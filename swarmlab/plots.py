@@ -112,20 +112,20 @@ def main(argv: list[str] | None = None) -> None:
     if not (run_dir / "history.jsonl").is_file():
         print(f"swarmlab.plots: error: {run_dir}: no history.jsonl (not a run directory)", file=sys.stderr)
         sys.exit(2)
+    from swarmlab.assembly import load_run
+    from swarmlab.errors import ConfigError
+
     episode = genome = None
-    cfg_file, genome_file = run_dir / ".hydra" / "config.yaml", run_dir / "best_genome.json"
     spawn = 0
-    if cfg_file.is_file() and genome_file.is_file():
-        from omegaconf import OmegaConf
-
-        import swarmlab.components  # noqa: F401
-        from swarmlab import experiment
-
-        configs = experiment.component_configs(OmegaConf.load(cfg_file))
-        episode = experiment.build_episode(configs)
-        genome = episode.controller.genome_from_json(json.loads(genome_file.read_text()), str(genome_file))
-        spawn = configs["world"].spawn_seeds[0]
-    for p in write_figures(run_dir, episode, genome, spawn):
+    try:
+        if (run_dir / ".hydra" / "config.yaml").is_file():
+            run = load_run(run_dir)
+            episode, genome, spawn = run.episode, run.genome, run.episode.world.spawn_seeds[0]
+        made = write_figures(run_dir, episode, genome, spawn)
+    except ConfigError as exc:
+        print(f"swarmlab.plots: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    for p in made:
         print(p)
 
 

@@ -1,5 +1,6 @@
 """The binary cone sensor. The compiled episode calls
-`sense(params, x, y, heading, radius, n, reading, noise_key, tick)`.
+`sense(params, x, y, hx, hy, radius, n, reading, noise_key, tick)`
+(hx, hy: cos / sin of each heading).
 
 h_i = 1 when another agent is in agent i's cone (half-angle fov/2 either side of
 the heading, out to `range`):
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Sensor
 from swarmlab.errors import check
 from swarmlab.registry import sensors
 
@@ -46,10 +48,11 @@ class BinaryConeConfig:
 
 
 @sensors.register("binary_cone", BinaryConeConfig)
-class BinaryCone:
+class BinaryCone(Sensor):
     kernel_module = "swarmlab.sensors"
+    n_values = 2  # h in {0, 1}
 
-    def __init__(self, cfg: BinaryConeConfig):
+    def __init__(self, cfg: BinaryConeConfig, **_):
         self.cfg = cfg
 
     def kernel_params(self) -> np.ndarray:
@@ -114,7 +117,7 @@ def sees(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius):
 
 
 @njit(cache=True)
-def sense(p, x, y, heading, radius, n, reading, noise_key, tick):
+def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
@@ -123,8 +126,8 @@ def sense(p, x, y, heading, radius, n, reading, noise_key, tick):
     p_fn = p[5]
     reach2 = (rng + radius) * (rng + radius)
     for i in range(n):
-        hx = math.cos(heading[i])
-        hy = math.sin(heading[i])
+        hx = hx_all[i]
+        hy = hy_all[i]
         hit = 0
         for j in range(n):
             if j == i:

@@ -14,14 +14,11 @@ from omegaconf import DictConfig
 
 class WarmKernels(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        import swarmlab.components  # noqa: F401
-        from swarmlab import experiment
-        from swarmlab.plugins import load_plugins
+        from swarmlab import assembly
 
-        load_plugins()
         try:
-            configs = experiment.component_configs(config)
-            episode = experiment.build_episode(configs)
+            configs = assembly.component_configs(config)
+            episode = assembly.build_episode(configs)
         except Exception:
             return  # the jobs report bad configs themselves, one line each
         episode.run([episode.controller.example_genome()], spawn_seeds=[0])

@@ -24,6 +24,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from swarmlab.contracts import Logger
 from swarmlab.errors import ConfigError
 from swarmlab.registry import loggers
 
@@ -122,7 +123,7 @@ def flatten(d: Any, prefix: str = "") -> dict[str, str]:
 
 
 @loggers.register("mlflow", MlflowConfig)
-class MlflowLogger:
+class MlflowLogger(Logger):
     def __init__(self, cfg: MlflowConfig, **_):
         self.cfg = cfg
         self.client = client_for(cfg)  # fail early: before any compute

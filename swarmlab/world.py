@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import World
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import worlds
 
@@ -43,11 +44,20 @@ class WorldConfig:
 
 
 @worlds.register("plane", WorldConfig)
-class PlaneWorld:
-    """An unbounded plane; agents spawn in a W x W square."""
+class PlaneWorld(World):
+    """An unbounded plane; agents spawn in a W x W square; bodies collide inelastically."""
 
-    def __init__(self, cfg: WorldConfig):
+    kernel_module = "swarmlab.world"
+
+    def __init__(self, cfg: WorldConfig, **_):
         self.cfg = cfg
+        self.n_agents = cfg.n_agents
+        self.ticks = cfg.ticks
+        self.radius = cfg.agent_radius
+        self.spawn_seeds = list(cfg.spawn_seeds)
+
+    def kernel_params(self) -> np.ndarray:
+        return np.array([self.cfg.agent_radius, float(self.cfg.collision_passes)])
 
     def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
         """Start poses for each spawn seed: positions [S, N, 2] and headings [S, N]."""
@@ -112,3 +122,8 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
         for i in range(n):
             x[i] += dx[i]
             y[i] += dy[i]
+
+
+@njit(cache=True)
+def collide(p, x, y, n, sx, sy):
+    resolve_collisions(x, y, n, p[0], int(p[1]), sx, sy)

@@ -34,8 +34,8 @@ def test_main_job_smoke_and_evaluate(tmp_path):
                 module="swarmlab.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
-    assert ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["circliness"]) == 5
-    assert ev["mean"] == pytest.approx(sum(ev["circliness"]) / 5)
+    assert ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["scores"]) == 5
+    assert ev["mean"] == pytest.approx(sum(ev["scores"]) / 5)
 
 
 def test_same_seed_same_run(tmp_path):

@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 from helpers import compose_cfg
-from swarmlab import experiment, registry
+from swarmlab import assembly, registry
 from swarmlab.__main__ import check_choices, yaml_options
 from swarmlab.errors import ConfigError
 from swarmlab.paths import conf_dir
@@ -20,7 +20,7 @@ def all_options():
 @pytest.mark.parametrize("group,name", list(all_options()))
 def test_every_group_option_composes(group, name):
     cfg = compose_cfg([f"{group}={name}"])
-    configs = experiment.component_configs(cfg)
+    configs = assembly.component_configs(cfg)
     assert group in configs
     registry.REGISTRIES[group].entry(configs[group].name)
 
@@ -31,14 +31,14 @@ PRESETS = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
 @pytest.mark.parametrize("preset", PRESETS)
 def test_every_experiment_preset_builds_an_episode(preset):
     cfg = compose_cfg([f"experiment={preset}"])
-    configs = experiment.component_configs(cfg)
-    ep = experiment.build_episode(configs)
+    configs = assembly.component_configs(cfg)
+    ep = assembly.build_episode(configs)
     assert ep.controller is not None
 
 
 def test_defaults_are_the_papers_table_one():
     cfg = compose_cfg()
-    c = experiment.component_configs(cfg)
+    c = assembly.component_configs(cfg)
     assert (c["world"].n_agents, c["world"].arena_size, c["world"].ticks) == (10, 1.2, 1000)
     assert c["fitness"].window == 450
     assert c["dynamics"].dt == pytest.approx(1 / 7.5)
@@ -66,7 +66,7 @@ def test_typo_fails_at_composition_naming_the_key():
 def test_bad_values_name_the_field(override, field):
     cfg = compose_cfg([override])
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
-        experiment.build_episode(experiment.component_configs(cfg))
+        assembly.build_episode(assembly.component_configs(cfg))
         registry.optimizers.build(cfg.optimizer, controller=None, seed=0)
 
 

@@ -66,13 +66,13 @@ def test_defaults_are_the_papers_values(shared_data):
 
 def test_yaml_option_composes_to_the_defaults():
     from helpers import compose_cfg
-    from swarmlab import experiment
+    from swarmlab import assembly
 
-    a = experiment.component_configs(compose_cfg(["optimizer=eons"]))["optimizer"]
-    b = experiment.component_configs(compose_cfg(["optimizer=eons_paper"]))["optimizer"]
+    a = assembly.component_configs(compose_cfg(["optimizer=eons"]))["optimizer"]
+    b = assembly.component_configs(compose_cfg(["optimizer=eons_paper"]))["optimizer"]
     assert isinstance(a, EONSConfig) and a == b == EONSConfig()
     with pytest.raises(ConfigError, match="optimizer.population_size"):
-        experiment.component_configs(compose_cfg(["optimizer=eons", "optimizer.population_size=0"]))
+        assembly.component_configs(compose_cfg(["optimizer=eons", "optimizer.population_size=0"]))
 
 
 @pytest.mark.parametrize("kw,field", [

@@ -15,7 +15,7 @@ def test_unicycle_one_tick():
     p = dynamics.Unicycle(dynamics.UnicycleConfig()).kernel_params()
     x, y, th = np.array([1.0, 0.0]), np.array([2.0, 0.0]), np.array([0.3, 0.0])
     v, w = np.array([0.1, 5.0]), np.array([1.0, -9.0])  # second agent is clipped
-    dynamics.step(p, x, y, th, v, w, 2)
+    dynamics.step(p, x, y, th, np.cos(th), np.sin(th), v, w, 2)
     dt = 1 / 7.5
     assert x[0] == pytest.approx(1.0 + 0.1 * math.cos(0.3) * dt)
     assert y[0] == pytest.approx(2.0 + 0.1 * math.sin(0.3) * dt)
@@ -30,7 +30,7 @@ def reading(mode, other, heading=0.0, fov=0.4, rng=3.6):
     y = np.array([0.0, other[1]])
     th = np.array([heading, math.pi])  # the other agent looks away
     out = np.zeros(2, np.int64)
-    sensors.sense(p, x, y, th, R, 2, out, 0, 0)
+    sensors.sense(p, x, y, np.cos(th), np.sin(th), R, 2, out, 0, 0)
     return int(out[0])
 
 
@@ -78,11 +78,11 @@ def test_sensor_noise_is_deterministic_and_rated():
     hits = []
     for t in range(4000):
         out = np.zeros(1, np.int64)
-        sensors.sense(p, np.zeros(1), np.zeros(1), np.zeros(1), R, 1, out, 7, t)
+        sensors.sense(p, np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1), R, 1, out, 7, t)
         hits.append(out[0])
     assert abs(np.mean(hits) - 0.3) < 0.03
     out2 = np.zeros(1, np.int64)
-    sensors.sense(p, np.zeros(1), np.zeros(1), np.zeros(1), R, 1, out2, 7, 3999)
+    sensors.sense(p, np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1), R, 1, out2, 7, 3999)
     assert out2[0] == hits[-1]
 
 
@@ -110,7 +110,7 @@ def circle_series(headings_offset, n=10, ticks=5):
     th = phi + headings_offset
     out = np.zeros((ticks, 2))
     for t in range(ticks):
-        fitness.tick(np.zeros(1), x, y, th, n, out[t])
+        fitness.tick(np.zeros(1), x, y, np.cos(th), np.sin(th), n, out[t])
     return out
 
 
@@ -131,7 +131,7 @@ def test_fatness_of_a_filled_disc():
     x, y, th = np.array([1.0, -0.5, 0.0, 0.0]), np.array([0.0, 0.0, 0.8, -0.8]), np.zeros(4)
     x = x - x.mean()
     out = np.zeros(2)
-    fitness.tick(np.zeros(1), x, y, th, 4, out)
+    fitness.tick(np.zeros(1), x, y, np.cos(th), np.sin(th), 4, out)
     r = np.hypot(x - x.mean(), y - y.mean())
     assert out[0] == pytest.approx(1 - r.min() ** 2 / r.max() ** 2)
 

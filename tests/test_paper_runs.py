@@ -16,5 +16,5 @@ def test_full_cmaes_run_mills_and_generalises(tmp_path):
     r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=100"], cwd=tmp_path, module="swarmlab.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads((run / "evaluation_100.json").read_text())
-    assert len(ev["circliness"]) == 100
+    assert len(ev["scores"]) == 100
     assert ev["median"] >= 0.95, ev["median"]

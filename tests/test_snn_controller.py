@@ -18,10 +18,10 @@ def seven(shared_data):
 
 def test_rate_decoder_values():
     d = RateDecoder(RateConfig())
-    assert d.decode([0, 9, 2, 0], 0.2, 2.0) == pytest.approx((0.18, -0.4))
-    assert d.decode([10, 0, 0, 10], 0.2, 2.0) == pytest.approx((-0.2, 2.0))
+    assert d.decode_counts([0, 9, 2, 0], 0.2, 2.0) == pytest.approx((0.18, -0.4))
+    assert d.decode_counts([10, 0, 0, 10], 0.2, 2.0) == pytest.approx((-0.2, 2.0))
     flipped = RateDecoder(RateConfig(sign_v=-1, v_pair=[1, 0]))
-    assert flipped.decode([0, 9, 2, 0], 0.2, 2.0)[0] == pytest.approx(0.18)
+    assert flipped.decode_counts([0, 9, 2, 0], 0.2, 2.0)[0] == pytest.approx(0.18)
 
 
 def test_rate3_decoder_has_three_values():
@@ -29,11 +29,11 @@ def test_rate3_decoder_has_three_values():
     seen = set()
     for a in range(11):
         for b in range(11):
-            v, w = d.decode([a, b, b, a], 0.2, 2.0)
+            v, w = d.decode_counts([a, b, b, a], 0.2, 2.0)
             seen.add((round(v, 9), round(w, 9)))
     assert {v for v, _ in seen} == {-0.2, 0.0, 0.2}
     assert {w for _, w in seen} == {-2.0, 0.0, 2.0}
-    assert d.decode([0, 5, 0, 6], 0.2, 2.0) == pytest.approx((0.0, 2.0))  # ties (half the window) go to 0
+    assert d.decode_counts([0, 5, 0, 6], 0.2, 2.0) == pytest.approx((0.0, 2.0))  # ties (half the window) go to 0
 
 
 @pytest.mark.parametrize("pre", [3, 5])
@@ -47,7 +47,7 @@ def test_episode_matches_processor_tick_by_tick(seven, pre):
         prev_reading, prev_heading = 0, ep.world.spawn([4])[1][0, agent]
         for t in range(traj.shape[0]):
             counts = proc.tick(prev_reading)
-            _, w = dec.decode(counts, 0.2, 2.0)
+            _, w = dec.decode_counts(counts, 0.2, 2.0)
             assert traj[t, agent, 2] - prev_heading == pytest.approx(w * dt, abs=1e-12)
             prev_reading, prev_heading = int(traj[t, agent, 3]), traj[t, agent, 2]
 
@@ -74,7 +74,7 @@ def test_evaluate_replays_a_tennlab_network(tmp_path, shared_data):
                  f"output={out}"], cwd=tmp_path, module="swarmlab.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
-    assert ev["controller"] == "snn" and min(ev["circliness"]) > 0.95
+    assert ev["controller"] == "snn" and min(ev["scores"]) > 0.95
 
 
 def test_malformed_network_one_line(tmp_path, shared_data):
@@ -90,7 +90,7 @@ def test_malformed_network_one_line(tmp_path, shared_data):
 @pytest.mark.parametrize("pre", [3, 5])
 def test_episode_equals_caspyan_driven_episode(seven, pre):
     pytest.importorskip("casPYan")
-    from oracles import caspyan_episode
+    from swarmlab.oracles import caspyan_episode
 
     ep, _ = episode_for(["controller=snn", f"controller.pre={pre}", "world.ticks=150", "fitness.window=100"])
     ours = ep.run([seven], spawn_seeds=[2]).scores[0, 0]

@@ -1,9 +1,11 @@
 """A spiking neural network on every robot (the paper's SNN controller).
 
-Per tick and agent: the encoder turns the previous tick's sensor reading into input
-spikes, the Caspian processor runs `pre` cycles and then the decoder's counting window
-(10 cycles), and the decoder turns the output counts of that last run into (v, w).
+Per tick and agent: the chosen encoder turns the previous tick's sensor reading into
+input spikes, the Caspian processor runs `pre` cycles and then the decoder's counting
+window, and the chosen decoder turns the output counts of that last run into (v, w).
 Each agent keeps its own processor state for the whole episode (never cleared).
+The encoder's `encode` and the decoder's `decode` are compiled into `act` by
+`make_act(encode, decode)`, so plugin encoders and decoders run in the same kernel.
 
 Genome: a `swarmlab.snn.network.Network` (TENNlab network JSON on disk). A population
 of networks is packed into padded arrays (`compile_networks`) and runs inside the same
@@ -17,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from swarmlab.decoders import decode_counts
+from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
@@ -35,9 +37,10 @@ class SNNConfig:
 
 
 @controllers.register("snn", SNNConfig)
-class SNNController:
+class SNNController(Controller):
     kernel_module = "swarmlab.controllers.snn"
     genome_kind = "network"
+    uses_codec = True
 
     def __init__(self, cfg: SNNConfig, dynamics=None, encoder=None, decoder=None, **_):
         if encoder is None or decoder is None:
@@ -65,7 +68,8 @@ class SNNController:
 
     def kernel_params(self, genomes) -> tuple:
         nets = compile_networks(list(genomes))
-        misc = np.array([self.cfg.pre, self.v_max, self.w_max, 1.0 if self.cfg.x86_wrap else 0.0])
+        misc = np.array([self.cfg.pre, self.v_max, self.w_max, 1.0 if self.cfg.x86_wrap else 0.0,
+                         self.encoder.max_spikes, self.decoder.window])
         # a flat tuple of arrays: numba's parallel loop cannot take nested / named tuples
         return (*nets, self.encoder.kernel_params(), self.decoder.kernel_params(), misc)
 
@@ -80,8 +84,10 @@ class SNNController:
         self.check_network(net, source)
         return net
 
-    def save_network(self, genome: Network, path: Path) -> None:
+    def save_extra(self, genome: Network, run_dir: Path) -> list[Path]:
+        path = Path(run_dir) / "best_network.json"
         genome.save(path)
+        return [path]
 
 
 assert len(NetArrays._fields) == 14  # _unpack below spells the layout out
@@ -95,23 +101,29 @@ def _unpack(p):
 
 @njit(cache=True)
 def init(p, c, n):
-    nets = _unpack(p)[0]
-    return new_state(nets, c, n), np.zeros((n, nets.outputs.shape[1]), np.int64)
+    nets, _, _, misc = _unpack(p)
+    n_spikes = int(misc[4])
+    return (new_state(nets, c, n), np.zeros((n, nets.outputs.shape[1]), np.int64),
+            np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64))
 
 
-@njit(cache=True)
-def act(p, st, c, reading, v, w, n):
-    nets, enc, dec, misc = _unpack(p)
-    state, counts = st
-    pre = int(misc[0])
-    v_max, w_max = misc[1], misc[2]
-    x86 = misc[3] != 0.0
-    n_encode, charge = enc[1], enc[2]
-    window = int(dec[0])
-    for a in range(n):
-        h = reading[a]  # one-hot: sensor value h drives input neuron h
-        for k in range(n_encode):
-            apply_spike(nets, c, state, a, h, k, charge)
-        run_cycles(nets, c, state, a, pre, counts[a], x86)
-        run_cycles(nets, c, state, a, window, counts[a], x86)
-        v[a], w[a] = decode_counts(dec, counts[a], v_max, w_max)
+def make_act(encode, decode):
+    """The controller's compiled `act` over the chosen encoder's and decoder's compiled parts."""
+
+    @njit
+    def act(p, st, c, reading, v, w, n):
+        nets, enc, dec, misc = _unpack(p)
+        state, counts, inputs, offsets, charges = st
+        pre = int(misc[0])
+        v_max, w_max = misc[1], misc[2]
+        x86 = misc[3] != 0.0
+        window = int(misc[5])
+        for a in range(n):
+            k = encode(enc, reading[a], inputs, offsets, charges)
+            for s in range(k):
+                apply_spike(nets, c, state, a, inputs[s], offsets[s], charges[s])
+            run_cycles(nets, c, state, a, pre, counts[a], x86)
+            run_cycles(nets, c, state, a, window, counts[a], x86)
+            v[a], w[a] = decode(dec, counts[a], v_max, w_max)
+
+    return act

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 
@@ -31,7 +32,7 @@ class SymbolicConfig:
 
 
 @controllers.register("symbolic", SymbolicConfig)
-class SymbolicController:
+class SymbolicController(Controller):
     kernel_module = "swarmlab.controllers.symbolic"
     genome_kind = "vector"
     n_genes = len(GENES)

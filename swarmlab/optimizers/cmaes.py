@@ -1,11 +1,7 @@
 """CMA-ES through pycma's ask / tell.
 
-Every swarmlab optimiser speaks the same protocol, so the experiment loop does not
-know which one it drives:
-    ask() -> list of genomes; tell(genomes, fitness) (higher is better);
-    stop() -> reason string or None; best -> (genome, fitness);
-    state() / restore(state) for checkpoints (plain picklable values).
-pycma minimises, so it is told -fitness.
+It speaks the optimiser contract (`swarmlab.contracts.Optimizer`), so the experiment
+loop does not know which optimiser it drives. pycma minimises, so it is told -fitness.
 """
 from __future__ import annotations
 
@@ -15,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarmlab.contracts import Optimizer
 from swarmlab.errors import check
 from swarmlab.registry import optimizers
 
@@ -41,7 +38,7 @@ def pycma_seed(seed: int) -> int:
 
 
 @optimizers.register("cmaes", CMAESConfig)
-class CMAES:
+class CMAES(Optimizer):
     genome_kind = "vector"
 
     def __init__(self, cfg: CMAESConfig, controller, seed: int, output_dir: Path | None = None, **_):

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmlab.contracts import Optimizer
 from swarmlab.errors import check
 from swarmlab.registry import optimizers
 from swarmlab.snn.network import CaspianParams, Network
@@ -460,7 +461,8 @@ def _network_stats(prefix: str, net: Network, fitness: float, score: float) -> d
 
 
 @optimizers.register("eons", EONSConfig)
-class EONS:
+class EONS(Optimizer):
+    genome_kind = "network"
     """ask() -> the population (P networks); tell(networks, fitness) builds the next one."""
 
     def __init__(self, cfg: EONSConfig, controller: Any = None, seed: int = 0, output_dir: Path | None = None,
