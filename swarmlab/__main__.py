@@ -1,4 +1,10 @@
-"""`python -m swarmlab [group=option ...] [key=value ...]` -- run one experiment (or a sweep with -m)."""
+"""`python -m swarmlab [group=option ...] [key=value ...]` -- run one experiment (or a sweep with -m).
+
+Before Hydra starts (and so before any output directory or compute exists) the command
+line is parsed with Hydra's own override parser, a sweep is expanded into its jobs
+exactly as Hydra's basic sweeper will expand it, and every job's config is composed and
+validated. Bad input in any job ends in one line naming that job's overrides, exit 2.
+"""
 from __future__ import annotations
 
 import os
@@ -7,51 +13,17 @@ from pathlib import Path
 
 from swarmlab.errors import ConfigError
 
+# Hydra's own flags that take no overrides to validate (help, completion, info)
+PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--shell-completion", "-sc")
+# Hydra flags followed by a value argument
+VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+               "--config-dir", "-cd", "--experimental-rerun")
+MAX_JOBS_CHECKED = 10_000
+
 
 def fail(message: str, code: int = 2) -> None:
     print(f"swarmlab: error: {message}", file=sys.stderr)
     sys.exit(code)
-
-
-def yaml_options(group: str) -> set[str]:
-    from swarmlab.paths import conf_dir
-    from swarmlab.plugins import plugin_conf_dirs
-
-    names = set()
-    for root in [conf_dir(), *plugin_conf_dirs()]:
-        d = root / group
-        if d.is_dir():
-            names |= {p.stem for p in d.glob("*.yaml")}
-    return names
-
-
-def check_choices(argv: list[str]) -> None:
-    """Fail in one line on an unknown component name, before Hydra composes anything."""
-    from swarmlab import registry
-
-    groups = set(registry.GROUPS) | {"experiment"}
-    for arg in argv:
-        if arg.startswith("-") or "=" not in arg:
-            continue
-        key, value = arg.split("=", 1)
-        key = key.lstrip("+~")
-        if key not in groups or any(ch in value for ch in "()[]*$"):
-            continue
-        if key == "experiment":
-            available = yaml_options("experiment")
-        else:
-            available = {n for n in registry.REGISTRIES[key].names()} | yaml_options(key)
-            available -= {n for n in available if n.startswith("base_")}
-        for choice in value.split(","):
-            if choice and choice != "null" and choice not in available:
-                raise ConfigError(f"{key}={choice}: unknown {key}; available: {', '.join(sorted(available))}")
-
-
-def _first_of_sweep(arg: str) -> str:
-    key, _, value = arg.partition("=")
-    if "," in value and not any(ch in value for ch in "[]{}()"):
-        value = value.split(",", 1)[0]
-    return f"{key}={value}"
 
 
 def one_line(exc: Exception) -> str:
@@ -65,6 +37,25 @@ def one_line(exc: Exception) -> str:
         if ln.startswith("full_key:") and i > 0:
             return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
     return lines[0]
+
+
+def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:
+    """(overrides, multirun, pass_through) of a command line."""
+    overrides, multirun, skip = [], False, False
+    take_value = False
+    for arg in argv:
+        if take_value:
+            take_value = False
+            continue
+        if arg in ("-m", "--multirun"):
+            multirun = True
+        elif arg.split("=", 1)[0] in PASS_THROUGH:
+            skip = True
+        elif arg in VALUE_FLAGS:
+            take_value = True
+        elif not arg.startswith("-"):
+            overrides.append(arg)
+    return overrides, multirun, skip
 
 
 def check_writable(key: str, directory: Path) -> None:
@@ -89,35 +80,136 @@ def check_writable(key: str, directory: Path) -> None:
                 d.rmdir()
 
 
-def precompose(argv: list[str]) -> None:
-    """Compose and validate once before Hydra starts, so bad input fails in one line
-    before any output directory or compute exists."""
-    from hydra import compose, initialize_config_dir
+def _choices_error(group: str, value: str, loader) -> ConfigError | None:
+    """An unknown option of a config group, named in one line with what is available."""
+    from swarmlab import registry
 
-    from swarmlab.assembly import check_compatible, component_configs
+    options = set(loader.get_group_options(group))
+    if group in registry.REGISTRIES:
+        options |= set(registry.REGISTRIES[group].names())
+    options = {o for o in options if not o.startswith("base_")}
+    if value not in options and value != "null":
+        return ConfigError(f"{group}={value}: unknown {group}; available: {', '.join(sorted(options))}")
+    return None
+
+
+def parse(overrides: list[str], loader) -> list:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        return OverridesParser.create(config_loader=loader).parse_overrides(overrides)
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+
+
+def check_group_choices(parsed: list, loader) -> None:
+    """Unknown options of a config group, before composing (clearer than Hydra's message)."""
+    groups = set(loader.list_groups(""))
+    for o in parsed:
+        if o.key_or_group not in groups or o.is_delete():
+            continue
+        if o.is_discrete_sweep():
+            values = list(o.sweep_string_iterator())
+        elif o.is_sweep_override():
+            continue
+        else:
+            values = [o.get_value_element_as_str()]
+        for v in values:
+            err = _choices_error(o.key_or_group, v, loader)
+            if err:
+                raise err
+
+
+def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
+    """The overrides of every job a sweep runs. A sampling sweeper (Optuna, ...) picks its
+    jobs itself: then one job per end of every swept range is checked instead."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    if not basic:
+        jobs: list[list[str]] = [[], []]
+        for o in parsed:
+            key = o.get_key_element()
+            if o.is_discrete_sweep():
+                values = list(o.sweep_string_iterator())
+                ends = [values[0], values[-1]]
+            elif o.is_sweep_override():  # interval(a, b)
+                ends = [str(o.value().start), str(o.value().end)]
+                if o.value().start > o.value().end:
+                    raise ConfigError(f"{o.input_line}: expected interval(low, high) with low <= high")
+            else:
+                ends = [o.get_value_element_as_str()] * 2
+            for job, v in zip(jobs, ends):
+                job.append(f"{key}={v}")
+        return jobs
+    for o in parsed:
+        if o.is_sweep_override() and not o.is_discrete_sweep():
+            raise ConfigError(f"{o.input_line}: {o.value_type.name.split('_')[0].lower()} sweeps need a sweeper that "
+                              f"samples them (e.g. hydra/sweeper=optuna); the basic sweeper takes lists, range() "
+                              f"and glob()")
+    try:
+        jobs = BasicSweeper.split_arguments(parsed, None)[0]
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+    if len(jobs) > MAX_JOBS_CHECKED:
+        raise ConfigError(f"the sweep has {len(jobs)} jobs; at most {MAX_JOBS_CHECKED} are supported in one command")
+    return jobs
+
+
+def validate_job(cfg) -> None:
+    """Everything about one job's composed config that can be checked without compute."""
+    from swarmlab import assembly
+
+    configs = assembly.component_configs(cfg)
+    assembly.check_compatible(configs)
+    assembly.check_episode(configs)
+
+
+def precompose(argv: list[str]) -> None:
+    """Compose and validate every job once before Hydra starts, so bad input fails in one
+    line before any output directory or compute exists."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
     from swarmlab.paths import conf_dir
 
-    multirun = any(a in ("-m", "--multirun") for a in argv)
-    overrides = [_first_of_sweep(a) for a in argv
-                 if "=" in a and not a.startswith("-")]
-    try:
-        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-            cfg = compose("config", overrides=overrides, return_hydra_config=True)
-            key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-            check_writable(key, Path(str(cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir)))
-    except ConfigError:
-        raise
-    except Exception as exc:
-        raise ConfigError(one_line(exc)) from None
-    try:
-        check_compatible(component_configs(cfg))
-    except ConfigError:
-        raise
-    except Exception as exc:
-        raise ConfigError(one_line(exc)) from None
+    overrides, multirun, skip = split_argv(argv)
+    if skip:
+        return
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        loader = GlobalHydra.instance().config_loader()
+        parsed = parse(overrides, loader)
+        sweeps = [o for o in parsed if o.is_sweep_override()]
+        if sweeps and not multirun:
+            raise ConfigError(f"{sweeps[0].input_line}: a sweep needs -m / --multirun")
+        check_group_choices(parsed, loader)
+        try:  # the fixed part of the command: the sweeper and its own swept params come from it
+            base = compose("config", overrides=[o.input_line for o in parsed if not o.is_sweep_override()],
+                           return_hydra_config=True)
+        except Exception as exc:
+            raise ConfigError(one_line(exc)) from None
+        key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+        try:
+            directory = Path(str(base.hydra.sweep.dir if multirun else base.hydra.run.dir))
+        except Exception as exc:
+            raise ConfigError(one_line(exc)) from None
+        check_writable(key, directory)
+        if not multirun:
+            jobs = [overrides]
+        else:
+            basic = "BasicSweeper" in str(base.hydra.sweeper.get("_target_", ""))
+            params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
+            jobs = expand_jobs(parse([*params, *overrides], loader), basic)
+        for k, job in enumerate(jobs):
+            where = f"job {k} ({' '.join(job)}): " if len(jobs) > 1 else ""
+            try:
+                validate_job(compose("config", overrides=job, return_hydra_config=True))
+            except ConfigError as exc:
+                raise ConfigError(f"{where}{exc}") from None
+            except Exception as exc:
+                raise ConfigError(f"{where}{one_line(exc)}") from None
 
 
-def _task(cfg) -> None:
+def _task(cfg) -> float:
     from hydra.core.hydra_config import HydraConfig
 
     from swarmlab import experiment
@@ -131,6 +223,7 @@ def _task(cfg) -> None:
         f"best {summary['components']['fitness']} {summary['best_fitness']:.4f} after {summary['epochs']} epochs "
         f"({summary['stop_reason']}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
     )
+    return float(summary["best_fitness"])  # what a Hydra sweeper (Optuna) optimises
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -142,7 +235,6 @@ def main(argv: list[str] | None = None) -> None:
         from swarmlab.registry import load_components
 
         load_components()
-        check_choices(argv)
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))

@@ -40,6 +40,19 @@ def compose(overrides=(), config_name: str = "config") -> DictConfig:
         return hydra_compose(config_name, overrides=list(overrides))
 
 
+def group_options(group: str) -> list[str]:
+    """Every option of a config group: registered components and YAML options, built-in and plugin."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from swarmlab.paths import conf_dir
+
+    registry.load_components()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        options = GlobalHydra.instance().config_loader().get_group_options(group)
+    return sorted(o for o in options if not o.startswith("base_"))
+
+
 def component_configs(cfg: DictConfig) -> dict[str, Any]:
     """Typed (validated) dataclass config of every group; raises ConfigError naming the field."""
     from swarmlab.config import SwarmlabConfig
@@ -64,17 +77,28 @@ def check_compatible(configs: dict[str, Any]) -> None:
         )
 
 
+def build_components(configs: dict[str, Any]) -> dict[str, Any]:
+    """The episode's components, each built through its registry with its group's context."""
+    c: dict[str, Any] = {}
+    c["world"] = registry.worlds.build(configs["world"])
+    c["dynamics"] = registry.dynamics.build(configs["dynamics"])
+    c["sensor"] = registry.sensors.build(configs["sensor"], world=c["world"])
+    c["encoder"] = registry.encoders.build(configs["encoder"], sensor=c["sensor"])
+    c["decoder"] = registry.decoders.build(configs["decoder"], dynamics=c["dynamics"])
+    c["controller"] = registry.controllers.build(configs["controller"], dynamics=c["dynamics"], sensor=c["sensor"],
+                                                 encoder=c["encoder"], decoder=c["decoder"])
+    c["fitness"] = registry.fitnesses.build(configs["fitness"], world=c["world"])
+    return c
+
+
+def check_episode(configs: dict[str, Any]) -> None:
+    """Build the components (their cross-checks run) without compiling anything."""
+    build_components(configs)
+
+
 def build_episode(configs: dict[str, Any]) -> Episode:
-    """The compiled episode of these component configs (each part built through its registry)."""
-    world = registry.worlds.build(configs["world"])
-    dynamics = registry.dynamics.build(configs["dynamics"])
-    sensor = registry.sensors.build(configs["sensor"], world=world)
-    encoder = registry.encoders.build(configs["encoder"], sensor=sensor)
-    decoder = registry.decoders.build(configs["decoder"], dynamics=dynamics)
-    controller = registry.controllers.build(configs["controller"], dynamics=dynamics, sensor=sensor,
-                                            encoder=encoder, decoder=decoder)
-    fitness = registry.fitnesses.build(configs["fitness"], world=world)
-    episode = Episode(world, dynamics, sensor, controller, fitness, encoder=encoder, decoder=decoder)
+    """The compiled episode of these component configs."""
+    episode = Episode(**build_components(configs))
     episode.spec = {g: asdict(configs[g]) for g in EPISODE_GROUPS if g in configs}
     return episode
 

@@ -5,16 +5,15 @@ import pytest
 
 from helpers import compose_cfg
 from swarmlab import assembly, registry
-from swarmlab.__main__ import check_choices, yaml_options
+from swarmlab.__main__ import precompose
 from swarmlab.errors import ConfigError
 from swarmlab.paths import conf_dir
 
 
 def all_options():
     for group in registry.GROUPS:
-        for name in sorted(set(registry.REGISTRIES[group].names()) | yaml_options(group)):
-            if not name.startswith("base_"):
-                yield group, name
+        for name in assembly.group_options(group):
+            yield group, name
 
 
 @pytest.mark.parametrize("group,name", list(all_options()))
@@ -72,8 +71,8 @@ def test_bad_values_name_the_field(override, field):
 
 def test_unknown_component_lists_the_options():
     with pytest.raises(ConfigError, match=r"controller=nope: unknown controller; available: .*symbolic"):
-        check_choices(["controller=nope"])
-    check_choices(["controller=symbolic", "-m", "seed=0,1"])
+        precompose(["controller=nope"])
+    precompose(["controller=symbolic", "-m", "seed=0,1"])
 
 
 def test_conf_is_found():
