@@ -1,0 +1,55 @@
+"""A voting decoder: each output neuron votes for one fixed action.
+
+The output that fired most in the counting window picks its action (v, w) from
+`actions` (fractions of v_max, w_max); ties go to the lower index, and a silent window
+keeps the robot still. A discrete-action SNN, with as many outputs as actions.
+
+    python -m swarmlab controller=snn optimizer=eons decoder=vote
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from swarmlab.contracts import Decoder
+from swarmlab.errors import check
+from swarmlab.registry import decoders
+
+
+@dataclass
+class VoteConfig:
+    name: str = "vote"
+    cycles: int = 10  # counting window
+    # (v / v_max, w / w_max) per output: forward, forward-left, forward-right, spin left
+    actions: list[list[float]] = field(default_factory=lambda: [[1.0, 0.0], [0.5, 1.0], [0.5, -1.0], [0.0, 1.0]])
+
+    def __post_init__(self) -> None:
+        check(self.cycles >= 1, "decoder.cycles", "a positive integer", self.cycles)
+        check(len(self.actions) >= 1 and all(len(a) == 2 and all(-1 <= x <= 1 for x in a) for a in self.actions),
+              "decoder.actions", "pairs [v, w] of fractions in [-1, 1]", self.actions)
+
+
+@decoders.register("vote", VoteConfig)
+class Vote(Decoder):
+    kernel_module = __name__
+
+    def __init__(self, cfg: VoteConfig, **_):
+        self.cfg = cfg
+        self.n_outputs = len(cfg.actions)
+        self.window = cfg.cycles
+
+    def kernel_params(self) -> np.ndarray:
+        return np.asarray(self.cfg.actions, dtype=np.float64).ravel()
+
+
+@njit(cache=True)
+def decode(p, counts, v_max, w_max):
+    best = 0
+    for o in range(1, counts.shape[0]):
+        if counts[o] > counts[best]:
+            best = o
+    if counts[best] == 0:
+        return 0.0, 0.0
+    return p[2 * best] * v_max, p[2 * best + 1] * w_max

@@ -1,0 +1,84 @@
+"""Test plugins (optimizer, evaluator, logger): a fixed-genome optimiser, an evaluator that
+records its batch sizes, a logger that writes its events to a file."""
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmlab.contracts import Evaluator, Logger, Optimizer
+from swarmlab.registry import evaluators, loggers, optimizers
+
+
+@dataclass
+class FixedConfig:
+    name: str = "fixed"
+    popsize: int = 3
+
+
+@optimizers.register("fixed", FixedConfig)
+class Fixed(Optimizer):
+    genome_kind = "vector"
+
+    def __init__(self, cfg, controller=None, **_):
+        self.cfg = cfg
+        self.n = controller.n_genes
+        self._best = None
+        self.told = 0
+
+    def ask(self):
+        return [np.full(self.n, 0.5) for _ in range(self.cfg.popsize)]
+
+    def tell(self, genomes, fitness):
+        self.told += 1
+        i = int(np.argmax(fitness))
+        self._best = (genomes[i], float(fitness[i]))
+
+    def stop(self):
+        return "fixed done" if self.told >= 2 else None
+
+    @property
+    def best(self):
+        return self._best
+
+    def state(self):
+        return {"told": self.told, "best": self._best}
+
+    def restore(self, state):
+        self.told, self._best = state["told"], state["best"]
+
+
+@dataclass
+class RecordingConfig:
+    name: str = "recording"
+    path: str = "evaluations.txt"
+
+
+@evaluators.register("recording", RecordingConfig)
+class Recording(Evaluator):
+    def evaluate(self, episode, genomes, spawn_seeds=None, record=False):
+        with open(self.cfg.path, "a") as f:
+            f.write(f"{len(genomes)}\n")
+        return episode.run(genomes, spawn_seeds, record=record)
+
+
+@dataclass
+class EventsConfig:
+    name: str = "events"
+    path: str = "events.jsonl"
+
+
+@loggers.register("events", EventsConfig)
+class Events(Logger):
+    def _write(self, **record):
+        with open(self.cfg.path, "a") as f:
+            f.write(json.dumps(record) + "\n")
+
+    def start(self, cfg, run_dir, configs, run_id=None):
+        self._write(event="start", seed=int(cfg.seed))
+        return "events-run"
+
+    def log_epoch(self, epoch, record):
+        self._write(event="epoch", epoch=epoch, best=record["best"])
+
+    def finish(self, status, run_dir):
+        self._write(event="finish", status=status)
