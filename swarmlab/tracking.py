@@ -14,6 +14,7 @@ override the parent link, so it is never set).
 """
 from __future__ import annotations
 
+import atexit
 import json
 import os
 import subprocess
@@ -199,8 +200,17 @@ class SweepCallback(Callback):
                                      tags={"sweep": "parent", "overrides": overrides[:5000]})
         self.parent_id = run.info.run_id
         os.environ[PARENT_ENV] = self.parent_id
+        atexit.register(self._fail_if_unfinished)  # a crashed sweep never reaches on_multirun_end
+
+    def _fail_if_unfinished(self) -> None:
+        if self.parent_id is not None:
+            try:
+                self.client.set_terminated(self.parent_id, status="FAILED")
+            except Exception:  # the store is gone: nothing left to mark
+                pass
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         if self.parent_id is not None:
             self.client.set_terminated(self.parent_id, status="FINISHED")
+            self.parent_id = None
             os.environ.pop(PARENT_ENV, None)

@@ -1,0 +1,90 @@
+"""Hydra's whole sweep grammar, its launchers and sweepers, end to end (lightning-hydra-template style)."""
+import json
+import shutil
+
+import pytest
+
+from conftest import ROOT, run_cli
+
+TINY = ["epochs=1", "world.ticks=60", "fitness.window=30", "figures=false", "progress=false"]
+
+
+def store(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    c = MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    runs = c.search_runs(c.get_experiment_by_name("swarmlab").experiment_id)
+    parents = [x for x in runs if x.data.tags.get("sweep") == "parent"]
+    children = [x for x in runs if "mlflow.parentRunId" in x.data.tags]
+    return runs, parents, children
+
+
+def summaries(tmp_path):
+    return [json.loads(p.read_text()) for p in tmp_path.glob("outputs/sweeps/*/*/*/summary.json")]
+
+
+def test_range_sweep_records_one_parent_and_a_child_per_job(tmp_path):
+    r = run_cli(["-m", "seed=range(0,3)", "optimizer.popsize=4", *TINY], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert sorted(s["seed"] for s in summaries(tmp_path)) == [0, 1, 2]
+    runs, parents, children = store(tmp_path)
+    assert len(parents) == 1 and len(children) == 3 and len(runs) == 4
+    assert all(x.info.status == "FINISHED" for x in runs)
+
+
+def test_every_experiment_preset_runs(tmp_path):
+    """`experiment=glob(*)`: every preset, built-in and plugin, smoke-runs as one sweep."""
+    r = run_cli(["-m", "experiment=glob(*)", "logger=none", *TINY], cwd=tmp_path,
+                env={"SWARMLAB_PLUGINS": str(ROOT / "plugins")})
+    assert r.returncode == 0, r.stderr[-2000:]
+    presets = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
+    presets += sorted(p.stem for p in (ROOT / "plugins" / "conf" / "experiment").glob("*.yaml"))
+    ran = sorted(s["components"]["controller"] + "/" + s["components"]["fitness"] for s in summaries(tmp_path))
+    assert len(ran) == len(presets) >= 5
+    assert "snn/aggregation" in ran and "symbolic/circliness" in ran
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["world.n_agents=10,0"], "job 1 (world.n_agents=0"),
+    (["controller=symbolic,snn"], "job 1 (controller=snn"),
+    (["seed=range(0,3)", "sensor.fov=0.5,7"], "job 1 (seed=0 sensor.fov=7"),
+    (["experiment=glob(paper_*)", "optimizer.popsize=5"], "optimizer.popsize"),
+])
+def test_a_bad_job_fails_before_any_job_runs(tmp_path, args, needle):
+    r = run_cli(["-m", *args, *TINY], cwd=tmp_path)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr[-2000:]
+    assert not (tmp_path / "outputs").exists()  # no job ran, no directory, no store
+
+
+def test_sweep_syntax_without_multirun_is_one_line(tmp_path):
+    r = run_cli(["seed=range(0,3)", *TINY], cwd=tmp_path)
+    assert r.returncode == 2 and "needs -m" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_submitit_sweep_from_a_checkout_with_plugins(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    (tmp_path / "plugins").mkdir()
+    shutil.copy(ROOT / "plugins" / "aggregation.py", tmp_path / "plugins" / "aggregation.py")
+    r = run_cli(["-m", "seed=0,1", "fitness=aggregation", "hydra/launcher=submitit_local",
+                 "hydra.launcher.timeout_min=5", "optimizer.popsize=4", *TINY], cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = summaries(tmp_path)
+    assert sorted(x["seed"] for x in s) == [0, 1] and {x["components"]["fitness"] for x in s} == {"aggregation"}
+    runs, parents, children = store(tmp_path)
+    assert len(parents) == 1 and len(children) == 2 and all(x.info.status == "FINISHED" for x in runs)
+
+
+def test_optuna_sweep_six_trials(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_optuna_sweeper")
+    r = run_cli(["-m", "hydra/sweeper=cmaes_search", "hydra.sweeper.n_trials=6", "epochs=2", *TINY[1:]],
+                cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    runs, parents, children = store(tmp_path)
+    assert len(parents) == 1 and len(children) == 6 and len(runs) == 7
+    assert all(x.info.status == "FINISHED" for x in runs)
+    sigmas = {x.data.params["optimizer.sigma0"] for x in children}
+    assert len(sigmas) == 6  # Optuna drew a new sigma0 per trial
+    best = max(x.data.metrics["best_so_far"] for x in children)
+    optimization = next(tmp_path.glob("outputs/sweeps/*/*/optimization_results.yaml")).read_text()
+    assert f"{best:.6f}"[:6] in optimization  # Optuna saw what each trial's task returned
