@@ -209,6 +209,30 @@ def precompose(argv: list[str]) -> None:
                 raise ConfigError(f"{where}{one_line(exc)}") from None
 
 
+def with_resume(argv: list[str]) -> list[str]:
+    """`resume=DIR` alone continues that run: its own overrides are replayed (the command's
+    own overrides win, e.g. a larger `epochs`) and Hydra writes into DIR, not a new directory."""
+    overrides, _, skip = split_argv(argv)
+    resume = [o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0] == "resume"]
+    if skip or not resume or not resume[-1]:
+        return argv
+    target = Path(resume[-1])
+    run_dir = target if target.is_dir() else target.parent
+    saved = run_dir / ".hydra" / "overrides.yaml"
+    if not saved.is_file():
+        return argv  # the run loop refuses what is not a run directory, in one line
+    from omegaconf import OmegaConf
+
+    try:
+        old = [str(o) for o in OmegaConf.load(saved)]
+    except Exception:
+        raise ConfigError(f"resume: {saved} is not a readable override list") from None
+    key = lambda o: o.split("=", 1)[0].lstrip("+~")  # noqa: E731
+    given = {key(o) for o in overrides}
+    keep = [o for o in old if key(o) not in given and key(o) not in ("resume", "hydra.run.dir")]
+    return [*keep, *argv, f"hydra.run.dir={run_dir}"]
+
+
 def _task(cfg) -> float:
     from hydra.core.hydra_config import HydraConfig
 
@@ -235,6 +259,7 @@ def main(argv: list[str] | None = None) -> None:
         from swarmlab.registry import load_components
 
         load_components()
+        argv = with_resume(argv)
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))

@@ -86,3 +86,20 @@ def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
     assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best_fitness"] <= 1
     r = run_cli(["fitness=nope"], cwd=tmp_path)
     assert "dispersion" in r.stderr and r.returncode != 0
+
+
+def test_resume_alone_replays_the_runs_own_overrides(tmp_path):
+    """`resume=DIR` with no other overrides continues DIR's run in DIR, with DIR's settings."""
+    args = ["optimizer.popsize=5", "world.ticks=60", "fitness.window=30", "seed=4", "checkpoint_every=1",
+            "logger=none", "figures=false", "progress=false"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    assert run_cli([*args, "epochs=3"], cwd=a).returncode == 0
+    run = _run_dir(a)
+    r = run_cli([f"resume={run}", "epochs=5"], cwd=a)
+    assert r.returncode == 0, r.stderr
+    assert _run_dir(a) == run  # no second run directory
+    assert run_cli([*args, "epochs=5"], cwd=b).returncode == 0  # the same run, uninterrupted
+    ha = [json.loads(x)["fitness"] for x in (run / "history.jsonl").read_text().splitlines()]
+    hb = [json.loads(x)["fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
+    assert len(ha) == 5 and ha == hb
