@@ -222,3 +222,46 @@ def test_entry_point_plugin(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
     assert summary["components"]["fitness"] == "ep_mean"
+
+
+@pytest.mark.parametrize("evaluator", [["evaluator=joblib", "evaluator.n_jobs=2"],
+                                       ["evaluator=dask", "evaluator.n_workers=2"]])
+def test_plugins_load_in_worker_processes(tmp_path, evaluator):
+    """A plugin fitness from $SWARMLAB_PLUGINS, evaluated in joblib / dask worker processes,
+    gives the local evaluator's fitnesses to the bit."""
+    if "evaluator=dask" in evaluator:
+        pytest.importorskip("distributed")
+    args = ["fitness=aggregation", "epochs=1", "optimizer.popsize=6", "world.ticks=60", "fitness.window=30",
+            "logger=none", "figures=false", "progress=false"]
+    env = {"SWARMLAB_PLUGINS": str(ROOT / "plugins")}
+    hist = {}
+    for name, extra in (("local", []), ("workers", evaluator)):
+        d = tmp_path / name
+        d.mkdir()
+        r = run_cli([*args, *extra], cwd=d, env=env, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        hist[name] = json.loads(next(d.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["fitness"]
+    assert hist["workers"] == hist["local"]
+
+
+def test_evaluate_and_plots_on_a_plugin_run(tmp_path):
+    env = {"SWARMLAB_PLUGINS": str(ROOT / "plugins")}
+    r = run_cli(["fitness=dispersion", "epochs=2", "optimizer.popsize=4", "world.ticks=60", "fitness.window=30",
+                 "logger=none", "figures=false", "progress=false"], cwd=tmp_path, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run = next(tmp_path.glob("outputs/runs/*/*"))
+    genome = run / "best_genome.json"
+    for extra, label in (([], "dispersion"), (["fitness=circliness", "fitness.window=30"], "circliness"),
+                         (["fitness=aggregation", "fitness.window=30"], "aggregation")):
+        out = tmp_path / f"ev_{label}.json"
+        r = run_cli([f"genome={genome}", "seeds=2", f"output={out}", *extra], cwd=tmp_path, env=env,
+                    module="swarmlab.evaluate")
+        assert r.returncode == 0, r.stderr[-2000:]
+        ev = json.loads(out.read_text())
+        assert ev["fitness"] == label and label in r.stdout and len(ev["scores"]) == 2
+    r = run_cli([f"genome={genome}", "seeds=2", "controller=snn"], cwd=tmp_path, env=env, module="swarmlab.evaluate")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "best_genome.json" in lines[0]
+    r = run_cli([str(run)], cwd=tmp_path, env=env, module="swarmlab.plots")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (run / "figures" / "episode.png").is_file() and (run / "figures" / "fitness.png").is_file()
