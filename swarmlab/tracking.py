@@ -27,12 +27,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.contracts import Logger
 from swarmlab.errors import ConfigError
-from swarmlab.registry import loggers
+from swarmlab.registry import GROUPS, loggers
 
 DEFAULT_URI = "sqlite:///outputs/mlflow.db"
 DEFAULT_ARTIFACTS = "outputs/mlartifacts"
 PARENT_ENV = "SWARMLAB_MLFLOW_PARENT"
-COMPONENT_TAGS = ("controller", "optimizer", "encoder", "decoder", "fitness", "sensor", "dynamics", "world", "evaluator")
+COMPONENT_TAGS = tuple(g for g in GROUPS if g != "logger")
 ARTIFACTS = (".hydra/config.yaml", ".hydra/overrides.yaml", "history.jsonl", "best_genome.json", "best_network.json",
              "summary.json")
 

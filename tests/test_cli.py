@@ -55,6 +55,9 @@ def test_same_seed_same_run(tmp_path):
     (["sensor.fov=7"], "sensor.fov: expected an angle in (0, 2 pi]"),
     (["sensor.fov=0"], "sensor.fov"),
     (["sensor.fovv=1"], "sensor.fovv"),
+    (["optimizer=eons"], "optimizer=eons: evolves network genomes, but controller=symbolic takes vector genomes"),
+    (["controller=snn"], "optimizer=cmaes: evolves vector genomes, but controller=snn takes network genomes"),
+    (["-m", "seed=interval(0,4)"], "interval sweeps need a sweeper"),
 ])
 def test_bad_input_one_line_nonzero_no_summary(tmp_path, args, needle):
     r = run_cli(args, cwd=tmp_path)
@@ -103,3 +106,9 @@ def test_resume_alone_replays_the_runs_own_overrides(tmp_path):
     ha = [json.loads(x)["fitness"] for x in (run / "history.jsonl").read_text().splitlines()]
     hb = [json.loads(x)["fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
     assert len(ha) == 5 and ha == hb
+
+
+def test_shell_completion_as_hydra_documents_it(tmp_path):
+    r = run_cli(["-sc", "install=bash"], cwd=tmp_path)
+    assert r.returncode == 0 and "hydra_bash_completion" in r.stdout, r.stderr
+    assert not (tmp_path / "outputs").exists()
