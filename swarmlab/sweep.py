@@ -17,8 +17,7 @@ class WarmKernels(Callback):
         from swarmlab import assembly
 
         try:
-            configs = assembly.component_configs(config)
-            episode = assembly.build_episode(configs)
+            episode = assembly.build_episode(assembly.component_configs(config))
+            episode.run([episode.controller.example_genome()], spawn_seeds=[0])
         except Exception:
-            return  # the jobs report bad configs themselves, one line each
-        episode.run([episode.controller.example_genome()], spawn_seeds=[0])
+            return  # only a warm-up: the jobs report their own errors

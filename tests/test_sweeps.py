@@ -88,3 +88,37 @@ def test_optuna_sweep_six_trials(tmp_path):
     best = max(x.data.metrics["best_so_far"] for x in children)
     optimization = next(tmp_path.glob("outputs/sweeps/*/*/optimization_results.yaml")).read_text()
     assert f"{best:.6f}"[:6] in optimization  # Optuna saw what each trial's task returned
+
+
+def test_a_crashed_sweep_leaves_no_run_running(tmp_path):
+    plugins = tmp_path / "plugins"
+    plugins.mkdir()
+    (plugins / "boom.py").write_text('''
+from dataclasses import dataclass
+from numba import njit
+from swarmlab.contracts import Fitness
+from swarmlab.registry import fitnesses
+
+@dataclass
+class BoomConfig:
+    name: str = "boom"
+    window: int = 30
+
+@fitnesses.register("boom", BoomConfig)
+class Boom(Fitness):
+    kernel_module = __name__
+    n_features = 1
+    def reduce(self, series):
+        if len(series) > 1:  # a population, not the warm-up's single episode
+            raise RuntimeError("boom")
+        return series[..., 0].mean(axis=-1)
+
+@njit(cache=True)
+def tick(p, x, y, hx, hy, n, out):
+    out[0] = 0.0
+''')
+    r = run_cli(["-m", "seed=0,1", "fitness=boom", "optimizer.popsize=4", *TINY], cwd=tmp_path)
+    assert r.returncode != 0
+    runs, parents, children = store(tmp_path)
+    assert len(parents) == 1 and parents[0].info.status == "FAILED"
+    assert children and all(x.info.status == "FAILED" for x in children)
