@@ -18,6 +18,7 @@ class SwarmlabConfig:
     figures: bool = True  # write figures/ at the end of the run
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
     resume: Any = None  # path of a checkpoint / run directory to continue from
+    spawns_per_epoch: int = 0  # extra training spawns drawn afresh each epoch (swarmlab/spawns.py); 0: none
     world: Any = MISSING
     dynamics: Any = MISSING
     sensor: Any = MISSING
@@ -33,6 +34,7 @@ class SwarmlabConfig:
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
+        check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
 
 

@@ -25,6 +25,7 @@ from swarmlab import registry
 from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import atomic_write_json, atomic_write_text
+from swarmlab.spawns import epoch_spawns
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -114,7 +115,8 @@ class Experiment:
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
                     t1 = time.perf_counter()
-                    result = self.evaluator.evaluate(self.episode, genomes)
+                    spawns = epoch_spawns(self.configs["world"], self.epoch, int(cfg.seed), int(cfg.spawns_per_epoch))
+                    result = self.evaluator.evaluate(self.episode, genomes, spawn_seeds=spawns)
                     t2 = time.perf_counter()
                     self.optimizer.tell(genomes, result.fitness)
                     t3 = time.perf_counter()

@@ -41,6 +41,9 @@ __all__ = [
     "clone",
     "EONSConfig",
     "MUTATIONS",
+    "genotype_key",
+    "shared_scores",
+    "structure_key",
     "crossover",
     "mutate",
     "network_from_state",
@@ -100,6 +103,18 @@ class EONSConfig:
     randomize_template: bool = True  # redraw the I/O neurons' properties in random networks
     distinct_parents: bool = False  # redraw parent b (at most k times) while it is parent a
     count_io_in_penalty: bool = True  # the neuron count of the penalty includes I/O neurons
+    # Beyond the paper (each default leaves the paper's algorithm and its random draws unchanged):
+    # restart: after restart_patience epochs in which the population's best score has not risen by
+    #   more than restart_min_delta, the next population is the restart_keep best networks plus
+    #   random networks (0: never restart). The best network seen so far is kept either way.
+    restart_patience: int = 0
+    restart_min_delta: float = 0.0
+    restart_keep: int = 0
+    # fitness sharing by structure: parents are chosen by score / niche ** share_exponent, where the
+    #   niche counts the population's networks with the same neurons and synapses (ids, ignoring
+    #   parameters); scores are circliness-like (>= 0). 0: the paper's plain tournament on score.
+    share_exponent: float = 0.0
+    distinct_elites: bool = False  # elites are the num_best best *distinct* networks (copies skipped)
 
     def __post_init__(self) -> None:
         def whole(v: Any) -> bool:
@@ -110,7 +125,8 @@ class EONSConfig:
 
         check(whole(self.population_size) and self.population_size >= 1, "optimizer.population_size",
               "an integer >= 1", self.population_size)
-        for f in ("starting_nodes", "starting_edges", "num_mutations", "edge_redraws", "num_best"):
+        for f in ("starting_nodes", "starting_edges", "num_mutations", "edge_redraws", "num_best",
+                  "restart_patience", "restart_keep"):
             v = getattr(self, f)
             check(whole(v) and v >= 0, f"optimizer.{f}", "an integer >= 0", v)
         check(self.merge_rate == 0, "optimizer.merge_rate", "0 (network merging is not implemented)", self.merge_rate)
@@ -139,6 +155,12 @@ class EONSConfig:
               "optimizer.penalty", "[per neuron, per synapse], two finite numbers >= 0", pen)
         check(self.num_best <= self.population_size, "optimizer.num_best",
               f"at most optimizer.population_size = {self.population_size}", self.num_best)
+        for f in ("restart_min_delta", "share_exponent"):
+            v = getattr(self, f)
+            check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
+                  f"optimizer.{f}", "a finite number >= 0", v)
+        check(self.restart_keep <= self.population_size, "optimizer.restart_keep",
+              f"at most optimizer.population_size = {self.population_size}", self.restart_keep)
         n_new = round_half_up(self.random_factor * self.population_size)
         check(self.num_best + n_new <= self.population_size, "optimizer.random_factor",
               f"room for the {self.num_best} elites: num_best + round(random_factor * P) <= P", self.random_factor)
@@ -398,6 +420,27 @@ def tournament(score: np.ndarray, rng: np.random.Generator, k: int, best_net_fac
     return members[-1]
 
 
+def structure_key(net: Network) -> tuple:
+    """Neuron ids and synapse pairs, ignoring every parameter."""
+    return (tuple(sorted(net.nodes)), tuple(sorted(net.edges)))
+
+
+def genotype_key(net: Network) -> tuple:
+    """Everything selection and the simulator see: neurons and synapses with their parameters."""
+    return (tuple(sorted((i, tuple(v)) for i, v in net.nodes.items())),
+            tuple(sorted((k, tuple(v)) for k, v in net.edges.items())))
+
+
+def shared_scores(networks: list[Network], score: np.ndarray, exponent: float) -> np.ndarray:
+    """score / niche ** exponent, the niche counting the networks of the same structure."""
+    keys = [structure_key(n) for n in networks]
+    count: dict[tuple, int] = {}
+    for k in keys:
+        count[k] = count.get(k, 0) + 1
+    niche = np.array([count[k] for k in keys], dtype=float)
+    return np.asarray(score, dtype=float) / niche ** float(exponent)
+
+
 def tournament_size(cfg: EONSConfig, n: int) -> int:
     return max(1, min(n, round_half_up(cfg.tournament_size_factor * n)))
 
@@ -409,12 +452,23 @@ def next_population(networks: list[Network], score: np.ndarray, rng: np.random.G
     score = np.asarray(score, dtype=float)
     order = ranking(score)
     n_elite = min(cfg.num_best, len(networks), P)
-    elites = [clone(networks[i]) for i in order[:n_elite]]
+    if cfg.distinct_elites:
+        elites, seen = [], set()
+        for i in order:
+            if len(elites) == n_elite:
+                break
+            g = genotype_key(networks[i])
+            if g not in seen:
+                seen.add(g)
+                elites.append(clone(networks[i]))
+        n_elite = len(elites)
+    else:
+        elites = [clone(networks[i]) for i in order[:n_elite]]
     n_new = min(round_half_up(cfg.random_factor * P), P - n_elite)
     newcomers = [random_network(template, rng, cfg, params) for _ in range(n_new)]
     n_fill = P - n_elite - n_new
     k = tournament_size(cfg, len(networks))
-    sc = score.tolist()  # list indexing is faster than numpy scalars in the tournament
+    sc = (shared_scores(networks, score, cfg.share_exponent) if cfg.share_exponent else score).tolist()
     offspring: list[Network] = []
     while len(offspring) < n_fill:
         ia = tournament(sc, rng, k, cfg.tournament_best_net_factor)
@@ -477,6 +531,7 @@ class EONS(Optimizer):
         self._best: tuple[Network, float, float] | None = None  # (network, raw fitness, score)
         self._epoch_best: tuple[Network, float, float] | None = None
         self._epoch_sizes: dict[str, float] = {}
+        self._run_best, self._stall, self.restarts = -math.inf, 0, 0  # restart bookkeeping
 
     def ask(self) -> list[Network]:
         return list(self.population)
@@ -494,8 +549,25 @@ class EONS(Optimizer):
                              "mean_synapses": float(np.mean([n.num_synapses for n in networks]))}
         if self._best is None or score[i] > self._best[2]:
             self._best = (clone(networks[i]), float(fitness[i]), float(score[i]))
-        self.population = next_population(networks, score, self.rng, cfg, self.template, self.params)
         self.epoch += 1
+        if cfg.restart_patience:
+            if score[i] > self._run_best + cfg.restart_min_delta:
+                self._run_best, self._stall = float(score[i]), 0
+            else:
+                self._stall += 1
+            if self._stall >= cfg.restart_patience:
+                self.population = self._restart(networks, score)
+                return
+        self.population = next_population(networks, score, self.rng, cfg, self.template, self.params)
+
+    def _restart(self, networks: list[Network], score: np.ndarray) -> list[Network]:
+        """restart_keep best networks, then random networks; the stagnation count starts again."""
+        cfg = self.cfg
+        keep = [clone(networks[j]) for j in ranking(score)[: min(cfg.restart_keep, len(networks))]]
+        self._run_best, self._stall = -math.inf, 0
+        self.restarts += 1
+        return keep + [random_network(self.template, self.rng, cfg, self.params)
+                       for _ in range(cfg.population_size - len(keep))]
 
     def stop(self) -> str | None:
         return None  # the experiment loop owns the epoch budget
@@ -516,6 +588,8 @@ class EONS(Optimizer):
         if self._best is not None:
             out.update(_network_stats("best_so_far", *self._best))
         out.update(self._epoch_sizes)  # of the population just told
+        if self.cfg.restart_patience:
+            out["restarts"] = self.restarts
         return out
 
     # Plain values (no swarmlab classes), field by field: Network.to_dict() would add its id-counter
@@ -533,6 +607,7 @@ class EONS(Optimizer):
             "best": entry_state(self._best),
             "epoch_best": entry_state(self._epoch_best),
             "epoch_sizes": dict(self._epoch_sizes),
+            "restart": [self._run_best, self._stall, self.restarts],
         }
 
     def restore(self, state: dict) -> None:
@@ -550,6 +625,8 @@ class EONS(Optimizer):
         self._epoch_best = entry(state["epoch_best"])
         self._epoch_sizes = dict(state.get("epoch_sizes", {}))
         self.epoch = int(state["epoch"])
+        run_best, stall, restarts = state.get("restart", (-math.inf, 0, 0))
+        self._run_best, self._stall, self.restarts = float(run_best), int(stall), int(restarts)
 
 
 def network_state(net: Network) -> dict:

@@ -1,0 +1,8 @@
+# @package _global_
+# The 3-bin decoder ablation (v in {-0.2, 0, 0.2} m/s, w in {-2, 0, 2} rad/s) under snn_robust.
+defaults:
+  - snn_robust
+  - override /decoder: rate3
+
+tags:
+  experiment: snn_robust_rate3

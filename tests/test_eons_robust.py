@@ -1,0 +1,151 @@
+"""EONS beyond the paper: restarts, fitness sharing, distinct elites, spawn schedules; and the
+paper's run kept exactly as it was."""
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from swarmlab.errors import ConfigError
+from swarmlab.optimizers.eons import (
+    EONS,
+    EONSConfig,
+    genotype_key,
+    new_generator,
+    next_population,
+    random_network,
+    shared_scores,
+    structure_key,
+)
+from swarmlab.snn.network import Network
+from swarmlab.spawns import epoch_spawns
+
+TEMPLATE = Network.template(2, 4)
+
+# experiment=paper_snn seed=1: best circliness of each of the first 10 epochs, recorded from the
+# code before any of the options beyond the paper existed.
+PAPER_SNN_SEED1_BEST = [0.08958302886806624, 0.158046682543164, 0.158046682543164, 0.16011569100324463,
+                        0.16011569100324463, 0.2053433987213532, 0.2278168916768657, 0.2278168916768657,
+                        0.42976951770386373, 0.42976951770386373]
+
+
+def test_paper_snn_first_epochs_unchanged(tmp_path):
+    from swarmlab.assembly import compose
+    from swarmlab.experiment import Experiment
+
+    cfg = compose(["experiment=paper_snn", "seed=1", "epochs=10", "logger=none", "figures=false",
+                   "progress=false"])
+    exp = Experiment(cfg, tmp_path)
+    exp.run()
+    import json
+
+    best = [json.loads(line)["best"] for line in (tmp_path / "history.jsonl").read_text().splitlines()]
+    assert best == pytest.approx(PAPER_SNN_SEED1_BEST, rel=0, abs=1e-12)
+
+
+def flat_fitness(nets):
+    """Every network alike: nothing ever improves, so a patient restart must fire."""
+    return np.full(len(nets), 0.5)
+
+
+def test_defaults_leave_the_paper_draws_alone():
+    base = EONSConfig(population_size=20, num_best=2)
+    off = EONSConfig(population_size=20, num_best=2, restart_patience=0, share_exponent=0.0,
+                     distinct_elites=False, restart_keep=3)
+    a, b = EONS(base, seed=2, template=TEMPLATE), EONS(off, seed=2, template=TEMPLATE)
+    for _ in range(4):
+        pa, pb = a.ask(), b.ask()
+        assert [genotype_key(n) for n in pa] == [genotype_key(n) for n in pb]
+        a.tell(pa, flat_fitness(pa))
+        b.tell(pb, flat_fitness(pb))
+    assert "restarts" not in a.epoch_stats()
+
+
+def test_stagnant_population_restarts_and_keeps_the_best():
+    cfg = EONSConfig(population_size=20, num_best=2, restart_patience=3, restart_keep=1, restart_min_delta=1e-3)
+    opt = EONS(cfg, seed=0, template=TEMPLATE)
+    pops = []
+    for _ in range(4):
+        pop = opt.ask()
+        pops.append(pop)
+        fit = np.linspace(0.1, 0.9, len(pop))  # the last network is the best, every epoch
+        opt.tell(pop, fit)
+    # epoch 1 sets the best; epochs 2, 3, 4 do not beat it: the 4th tell restarts
+    assert opt.restarts == 1 and opt.epoch_stats()["restarts"] == 1
+    fresh = opt.ask()
+    assert genotype_key(fresh[0]) == genotype_key(pops[3][-1])  # the kept best network
+    previous = {genotype_key(n) for n in pops[3]}
+    assert sum(genotype_key(n) in previous for n in fresh[1:]) == 0  # the rest are new random networks
+    assert opt.best[1] == pytest.approx(0.9)
+
+
+def test_improving_population_never_restarts():
+    cfg = EONSConfig(population_size=10, num_best=1, restart_patience=2, restart_min_delta=0.01)
+    opt = EONS(cfg, seed=0, template=TEMPLATE)
+    for e in range(8):
+        pop = opt.ask()
+        opt.tell(pop, np.full(len(pop), 0.1 + 0.02 * e))
+    assert opt.restarts == 0
+    for e in range(2):  # rises of less than min_delta count as stagnation
+        pop = opt.ask()
+        opt.tell(pop, np.full(len(pop), 0.245 + 0.001 * e))
+    assert opt.restarts == 1
+
+
+def test_restart_state_round_trip():
+    cfg = EONSConfig(population_size=12, num_best=1, restart_patience=2, restart_min_delta=1e-3)
+    ref = EONS(cfg, seed=4, template=TEMPLATE)
+    for _ in range(3):
+        pop = ref.ask()
+        ref.tell(pop, flat_fitness(pop))
+    state = pickle.loads(pickle.dumps(ref.state()))
+    other = EONS(cfg, seed=99, template=TEMPLATE)
+    other.restore(state)
+    for _ in range(4):
+        pa, pb = ref.ask(), other.ask()
+        assert [genotype_key(n) for n in pa] == [genotype_key(n) for n in pb]
+        ref.tell(pa, flat_fitness(pa))
+        other.tell(pb, flat_fitness(pb))
+    assert ref.restarts == other.restarts >= 1
+
+
+def test_sharing_divides_by_the_structure_niche():
+    rng = new_generator(0)
+    a = random_network(TEMPLATE, rng, EONSConfig())
+    b = random_network(TEMPLATE, rng, EONSConfig())
+    a2 = a.copy()
+    a2.edges[next(iter(a2.edges))][0] += 1 if a2.edges[next(iter(a2.edges))][0] < 0 else -1  # same structure
+    assert structure_key(a2) == structure_key(a) and genotype_key(a2) != genotype_key(a)
+    s = shared_scores([a, a2, b], np.array([0.8, 0.6, 0.4]), 1.0)
+    assert s.tolist() == pytest.approx([0.4, 0.3, 0.4])
+    assert shared_scores([a, a2, b], np.array([0.8, 0.6, 0.4]), 0.0).tolist() == [0.8, 0.6, 0.4]
+
+
+def test_distinct_elites_skip_copies():
+    rng = new_generator(1)
+    cfg = EONSConfig(population_size=6, num_best=3, random_factor=0.0, distinct_elites=True)
+    nets = [random_network(TEMPLATE, rng, cfg) for _ in range(3)]
+    pop = [nets[0], nets[0].copy(), nets[0].copy(), nets[1], nets[2], nets[2].copy()]
+    nxt = next_population(pop, np.array([0.9, 0.9, 0.9, 0.5, 0.7, 0.1]), rng, cfg, TEMPLATE)
+    assert [genotype_key(n) for n in nxt[:3]] == [genotype_key(nets[i]) for i in (0, 2, 1)]
+    plain = next_population(pop, np.array([0.9, 0.9, 0.9, 0.5, 0.7, 0.1]), rng,
+                            EONSConfig(population_size=6, num_best=3, random_factor=0.0), TEMPLATE)
+    assert len({genotype_key(n) for n in plain[:3]}) == 1
+
+
+@pytest.mark.parametrize("kw", [{"restart_patience": -1}, {"restart_keep": 101}, {"share_exponent": -0.5},
+                                {"restart_min_delta": math.nan}])
+def test_new_options_are_checked(kw):
+    with pytest.raises(ConfigError):
+        EONSConfig(**kw)
+
+
+def test_epoch_spawns():
+    assert epoch_spawns([0], 5, 1) == [0]
+    a = epoch_spawns([0], 5, 1, per_epoch=3)
+    assert a[0] == 0 and len(set(a)) == 4 and all(1000 <= s < 2000 for s in a[1:])
+    assert a == epoch_spawns([0], 5, 1, per_epoch=3)  # same (seed, epoch), same spawns
+    assert a != epoch_spawns([0], 6, 1, per_epoch=3)
+    assert not set(epoch_spawns([0], 7, 2, per_epoch=50)) & set(range(1, 101))  # held-out spawns stay out
+    with pytest.raises(ValueError):
+        epoch_spawns([0], 0, 0, per_epoch=11, pool_size=10)
