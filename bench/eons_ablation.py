@@ -106,8 +106,8 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
 
 
 def table(out_dir: Path) -> str:
-    rows = ["| variant | seeds reaching 0.9877 | median episodes to reach | per seed: episodes (epochs) or best spawn-0 "
-            "| held-out mean |", "|---|---|---|---|---|"]
+    rows = ["| variant | target on spawn 0 | seeds reaching it | median episodes to reach | per seed: episodes (epochs), "
+            "or the best spawn-0 score | held-out mean |", "|---|---|---|---|---|---|"]
     for path in sorted(out_dir.glob("*.jsonl")):
         runs = {}
         for line in path.read_text().splitlines():
@@ -129,7 +129,8 @@ def table(out_dir: Path) -> str:
                 cells.append(f"s{s}: - ({r['best_spawn0']:.4f})")
         ho = [r["heldout_mean"] for r in runs.values() if "heldout_mean" in r]
         ho_s = f"{np.mean(ho):.4f}" if ho else ""
-        rows.append(f"| {path.stem} | {len(hit)} / {len(runs)} | {med_s} | {'; '.join(cells)} | {ho_s} |")
+        target = next(iter(runs.values()))["target"]
+        rows.append(f"| {path.stem} | {target} | {len(hit)} / {len(runs)} | {med_s} | {'; '.join(cells)} | {ho_s} |")
     return "\n".join(rows)
 
 
