@@ -149,3 +149,23 @@ def test_epoch_spawns():
     assert not set(epoch_spawns([0], 7, 2, per_epoch=50)) & set(range(1, 101))  # held-out spawns stay out
     with pytest.raises(ValueError):
         epoch_spawns([0], 0, 0, per_epoch=11, pool_size=10)
+
+
+def test_experiment_trains_on_the_epoch_spawns(tmp_path):
+    from swarmlab.assembly import compose
+    from swarmlab.experiment import Experiment
+
+    cfg = compose(["seed=3", "epochs=2", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
+                   "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]"])
+    exp = Experiment(cfg, tmp_path)
+    seen = []
+    evaluate = exp.evaluator.evaluate
+
+    def spy(episode, genomes, spawn_seeds=None, record=False):
+        seen.append(list(spawn_seeds))
+        return evaluate(episode, genomes, spawn_seeds=spawn_seeds, record=record)
+
+    exp.evaluator.evaluate = spy
+    exp.run()
+    assert seen == [epoch_spawns([0, 5], 0, 3, 2), epoch_spawns([0, 5], 1, 3, 2)]
+    assert all(s[:2] == [0, 5] and len(s) == 4 for s in seen) and seen[0] != seen[1]

@@ -35,3 +35,9 @@ self_loops: true
 randomize_template: true
 distinct_parents: false
 count_io_in_penalty: true
+# beyond the paper, all off (see README "Beyond the paper")
+restart_patience: 0
+restart_min_delta: 0.0
+restart_keep: 0
+share_exponent: 0.0
+distinct_elites: false
