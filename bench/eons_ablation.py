@@ -52,7 +52,12 @@ def genotype_key(net) -> tuple:
 def run_one(overrides: list[str], seed: int, budget: int, target: float, full: bool, heldout: int,
             threads: int) -> dict:
     from swarmlab import registry
-    from swarmlab.assembly import build_episode, check_compatible, component_configs, compose
+    from swarmlab.assembly import (
+        build_episode,
+        check_compatible,
+        component_configs,
+        compose,
+    )
     from swarmlab.spawns import epoch_spawns
 
     cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
@@ -106,8 +111,8 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
 
 
 def table(out_dir: Path) -> str:
-    rows = ["| variant | target on spawn 0 | seeds reaching it | median episodes to reach | per seed: episodes (epochs), "
-            "or the best spawn-0 score | held-out mean |", "|---|---|---|---|---|---|"]
+    rows = [("| variant | target on spawn 0 | seeds reaching it | median episodes to reach | per seed: episodes (epochs), "
+             "or the best spawn-0 score | held-out mean |"), "|---|---|---|---|---|---|"]
     for path in sorted(out_dir.glob("*.jsonl")):
         runs = {}
         for line in path.read_text().splitlines():
