@@ -1,7 +1,9 @@
 # swarmlab: the paper's defaults (Zhu et al., Table I). Every group is a registry;
 # pick an option with `group=name`, e.g. `controller=snn optimizer=eons`.
+# _self_ comes before the groups, so an experiment preset can set top-level keys (epochs, ...).
 defaults:
   - swarmlab_schema
+  - _self_
   - world: plane
   - dynamics: unicycle
   - sensor: binary_cone
@@ -13,7 +15,6 @@ defaults:
   - evaluator: local
   - logger: mlflow
   - experiment: null
-  - _self_
 
 seed: 0
 epochs: 1000

@@ -78,3 +78,9 @@ def test_unknown_component_lists_the_options():
 def test_conf_is_found():
     assert (conf_dir() / "config.yaml").is_file()
     assert Path(conf_dir()).name == "conf"
+
+
+def test_a_preset_sets_top_level_keys_and_the_command_line_wins():
+    assert compose_cfg(["experiment=snn_robust"]).epochs == 300
+    assert compose_cfg(["experiment=snn_robust", "epochs=7"]).epochs == 7
+    assert compose_cfg([]).epochs == 1000

@@ -3,10 +3,11 @@
 # training spawn 0) with a more robust EONS (README "Beyond the paper"): a population whose
 # best score has not risen by more than 1e-3 in 20 epochs restarts from random networks; the
 # best network found so far stays the run's result.
-# Budget: epochs=300 x 100 networks x 1 spawn = 30,000 episodes (3 x the paper's 100 epochs);
-# give `epochs=300` on the command line (the top-level config sets epochs after any preset).
+# Budget: epochs=300 x 100 networks x 1 spawn = 30,000 episodes (3 x the paper's 100 epochs).
 defaults:
   - paper_snn
+
+epochs: 300
 
 optimizer:
   restart_patience: 20
