@@ -24,6 +24,7 @@ from numba import njit
 
 from swarmlab.contracts import Sensor
 from swarmlab.errors import check
+from swarmlab.grid import GRID_MIN_AGENTS, build, new_grid, row_slices
 from swarmlab.registry import sensors
 
 MODES = {"body": 0, "centre": 1}
@@ -52,15 +53,22 @@ class BinaryCone(Sensor):
     kernel_module = "swarmlab.sensors"
     n_values = 2  # h in {0, 1}
 
-    def __init__(self, cfg: BinaryConeConfig, **_):
+    def __init__(self, cfg: BinaryConeConfig, world=None, **_):
         self.cfg = cfg
+        self.radius = world.radius if world is not None else None
+        self._params: np.ndarray | None = None
 
     def kernel_params(self) -> np.ndarray:
-        half = self.cfg.fov / 2
-        return np.array([
-            self.cfg.range, math.cos(half), math.sin(half), float(MODES[self.cfg.mode]),
-            self.cfg.p_false_positive, self.cfg.p_false_negative, float(self.cfg.noise_seed),
-        ])
+        """[range, cos(fov/2), sin(fov/2), mode, p_fp, p_fn, noise_seed] then the cell table
+        of the grid path (`cone_cells`), for the world's body radius."""
+        if self._params is None:
+            half = self.cfg.fov / 2
+            head = np.array([
+                self.cfg.range, math.cos(half), math.sin(half), float(MODES[self.cfg.mode]),
+                self.cfg.p_false_positive, self.cfg.p_false_negative, float(self.cfg.noise_seed),
+            ])
+            self._params = np.concatenate([head, cone_cells(self.cfg.range, half, self.radius)])
+        return self._params
 
 
 @njit(cache=True, inline="always")
@@ -116,33 +124,188 @@ def sees(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius):
     return _segment_hit(dx, dy, ex, ey, rng, r2)
 
 
+# The grid path: cells of side reach / CONE_CELLS_PER_REACH; headings fall into HEADING_BINS
+# bins of the pseudo-angle (no trig); for each bin, the cells that may hold a body the cone sees.
+CONE_CELLS_PER_REACH = 8
+HEADING_BINS = 64
+_TABLE = 7  # index in the params where the grid table starts
+
+
+def _pseudo_inverse(pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The direction of pseudo-angle pa in [0, 4] (inverse of `_pseudo_angle`)."""
+    q = np.minimum(np.floor(pa), 3)
+    f = pa - q
+    ux = np.select([q == 0, q == 1, q == 2], [1 - f, -f, f - 1], f)
+    uy = np.select([q == 0, q == 1, q == 2], [f, 1 - f, -f], f - 1)
+    return ux, uy
+
+
+def cone_cells(rng: float, half: float, radius: float | None) -> np.ndarray:
+    """Per heading bin, the cells (offsets a, b) that may hold the centre of a body of radius r
+    that a cone (range rng, half-angle half) from anywhere in cell (0, 0) sees, as runs of
+    cells along a row (b, a_lo, a_hi), nearest run first. Conservative: the cell's 2h x 2h
+    box of possible offsets, grown by r, is tested against the cone widened by the bin's
+    spread (plus margins far above rounding).
+
+    Layout: [h, r, B, ptr[0 .. B], b_0, a_lo_0, a_hi_0, b_1, ...] (floats)."""
+    r = 0.1 if radius is None else float(radius)
+    h = (rng + r) / CONE_CELLS_PER_REACH
+    k = CONE_CELLS_PER_REACH + 2
+    a, b = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1), indexing="ij")
+    a, b = a.ravel(), b.ravel()
+    px, py = a * h, b * h
+    grow = r + h * math.sqrt(2) + 1e-6
+    edges = np.arange(HEADING_BINS + 1) * (4.0 / HEADING_BINS)
+    ex, ey = _pseudo_inverse(edges)
+    angles = np.unwrap(np.arctan2(ey, ex))
+    ptr = [0]
+    cells = []
+    for k_bin in range(HEADING_BINS):
+        a0, a1 = angles[k_bin], angles[k_bin + 1]
+        c = 0.5 * (a0 + a1)
+        hw = half + 0.5 * abs(a1 - a0) + 1e-6
+        u = px * math.cos(c) + py * math.sin(c)
+        v = np.abs(-px * math.sin(c) + py * math.cos(c))
+        rho = np.hypot(u, v)
+        if hw >= math.pi:
+            dist = np.maximum(rho - rng, 0.0)
+        else:
+            phi = np.arctan2(v, u)
+            t = np.clip(u * math.cos(hw) + v * math.sin(hw), 0.0, rng)
+            edge = np.hypot(u - t * math.cos(hw), v - t * math.sin(hw))
+            dist = np.where(phi <= hw, np.maximum(rho - rng, 0.0), edge)
+        keep = dist <= grow
+        runs = []
+        for row in np.unique(b[keep]):
+            sel = keep & (b == row)
+            cols = a[sel]
+            near = rho[sel]
+            cut = np.flatnonzero(np.diff(cols) != 1) + 1
+            for c_run, r_run in zip(np.split(cols, cut), np.split(near, cut)):
+                runs.append((r_run.min(), row, c_run[0], c_run[-1]))
+        runs.sort()
+        cells.append(np.array([r[1:] for r in runs], dtype=np.float64).ravel())
+        ptr.append(ptr[-1] + len(runs))
+    return np.concatenate([[h, r, HEADING_BINS], ptr, *cells]).astype(np.float64)
+
+
+@njit(cache=True, inline="always")
+def _pseudo_angle(hx, hy):
+    """A monotone stand-in for the angle of (hx, hy), in [0, 4): no trig."""
+    if hy >= 0.0:
+        if hx >= 0.0:
+            return hy / (hx + hy)
+        return 1.0 - hx / (hy - hx)
+    if hx < 0.0:
+        return 2.0 - hy / (-hx - hy)
+    return 3.0 + hx / (hx - hy)
+
+
+@njit(cache=True, inline="always")
+def _visible(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack):
+    """sees(), behind two cheap necessary conditions (squared reach; the wedge test below)."""
+    if dx * dx + dy * dy > reach2:
+        return False
+    # A body the cone sees lies within r of both edge lines: |cross| cos - along sin <= r
+    # (exact for fov <= pi; the slack is far above rounding). Most pairs fail this test.
+    if wedge:
+        cross = hx * dy - hy * dx
+        if cross < 0.0:
+            cross = -cross
+        if cross * cos_half - (dx * hx + dy * hy) * sin_half > slack:
+            return False
+    return sees(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius)
+
+
+@njit(cache=True)
+def _noisy(p, hit, noise_key, tick, i):
+    u = uniform01(int(p[6]), noise_key, tick, i)
+    if hit == 1 and u < p[5]:
+        return 0
+    if hit == 0 and u < p[4]:
+        return 1
+    return hit
+
+
 @njit(cache=True)
 def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
     mode = int(p[3])
-    p_fp = p[4]
-    p_fn = p[5]
+    noisy = p[4] > 0.0 or p[5] > 0.0
     reach2 = (rng + radius) * (rng + radius)
+    wedge = cos_half >= 0.0
+    slack = radius + 1e-9 * (1.0 + rng + radius)
+    if n >= GRID_MIN_AGENTS and p.shape[0] > _TABLE and radius <= p[_TABLE + 1]:
+        _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick)
+        return
     for i in range(n):
         hx = hx_all[i]
         hy = hy_all[i]
+        xi = x[i]
+        yi = y[i]
         hit = 0
         for j in range(n):
-            if j == i:
-                continue
-            dx = x[j] - x[i]
-            dy = y[j] - y[i]
-            if dx * dx + dy * dy > reach2:
-                continue
-            if sees(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius):
+            if j != i and _visible(x[j] - xi, y[j] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
+                                   wedge, slack):
                 hit = 1
                 break
-        if p_fp > 0.0 or p_fn > 0.0:
-            u = uniform01(int(p[6]), noise_key, tick, i)
-            if hit == 1 and u < p_fn:
-                hit = 0
-            elif hit == 0 and u < p_fp:
-                hit = 1
-        reading[i] = hit
+        reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit
+
+
+@njit(cache=True)
+def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
+    """`sense` through cell lists: per agent, the cells of its heading bin, nearest first,
+    stopping at the first body seen (the same predicate on every pair it tests; the pairs it
+    skips cannot be seen, so the readings equal the all-pairs loop's)."""
+    rng = p[0]
+    cos_half = p[1]
+    sin_half = p[2]
+    mode = int(p[3])
+    noisy = p[4] > 0.0 or p[5] > 0.0
+    reach2 = (rng + radius) * (rng + radius)
+    wedge = cos_half >= 0.0
+    slack = radius + 1e-9 * (1.0 + rng + radius)
+    n_bins = int(p[_TABLE + 2])
+    ptr0 = _TABLE + 3
+    cells0 = ptr0 + n_bins + 1
+    grid = new_grid(n, p[_TABLE])
+    build(grid, x, y, n)
+    order, gx, gy, gcx, gcy = grid[3:8]
+    scale = n_bins / 4.0
+    for pi in range(n):  # in cell order: neighbours are near in memory
+        i = order[pi]
+        hx = hx_all[i]
+        hy = hy_all[i]
+        xi = gx[pi]
+        yi = gy[pi]
+        k_bin = int(_pseudo_angle(hx, hy) * scale)
+        if k_bin >= n_bins:
+            k_bin = n_bins - 1
+        ci = gcx[pi]
+        ri = gcy[pi]
+        forward = hx >= 0.0
+        hit = 0
+        for e in range(int(p[ptr0 + k_bin]), int(p[ptr0 + k_bin + 1])):
+            ty = ri + np.int64(p[cells0 + 3 * e])
+            lo_x = ci + np.int64(p[cells0 + 3 * e + 1])
+            hi_x = ci + np.int64(p[cells0 + 3 * e + 2])
+            a0, a1, b0, b1 = row_slices(grid, lo_x, hi_x, ty)
+            for k in range(2):
+                seg = k if forward else 1 - k
+                lo, hi = (a0, a1) if seg == 0 else (b0, b1)
+                for q in range(lo, hi):
+                    pos = q if forward else lo + hi - 1 - q  # nearer cells first along the row
+                    cx = gcx[pos]
+                    if gcy[pos] != ty or cx < lo_x or cx > hi_x or pos == pi:
+                        continue
+                    if _visible(gx[pos] - xi, gy[pos] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
+                                wedge, slack):
+                        hit = 1
+                        break
+                if hit == 1:
+                    break
+            if hit == 1:
+                break
+        reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit

@@ -19,6 +19,7 @@ from numba import njit
 
 from swarmlab.contracts import World
 from swarmlab.errors import ConfigError, check
+from swarmlab.grid import GRID_MIN_AGENTS, build, cell_size, new_grid, row_slices
 from swarmlab.registry import worlds
 
 
@@ -57,7 +58,7 @@ class PlaneWorld(World):
         self.spawn_seeds = list(cfg.spawn_seeds)
 
     def kernel_params(self) -> np.ndarray:
-        return np.array([self.cfg.agent_radius, float(self.cfg.collision_passes)])
+        return np.array([self.cfg.agent_radius, float(self.cfg.collision_passes), cell_size(2.0 * self.cfg.agent_radius)])
 
     def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
         """Start poses for each spawn seed: positions [S, N, 2] and headings [S, N]."""
@@ -90,7 +91,9 @@ def spawn_square(seed: int, n: int, side: float, radius: float, max_tries: int) 
 
 @njit(cache=True, fastmath=False)
 def resolve_collisions(x, y, n, radius, passes, dx, dy):
-    """Push overlapping discs apart symmetrically; dx, dy are scratch arrays of length n."""
+    """Push overlapping discs apart symmetrically; dx, dy are scratch arrays of length n.
+
+    Every pair is tested (the reference, and the faster path for small swarms)."""
     min_d = 2.0 * radius
     min_d2 = min_d * min_d
     for _ in range(passes):
@@ -99,9 +102,11 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
             dx[i] = 0.0
             dy[i] = 0.0
         for i in range(n):
+            xi = x[i]
+            yi = y[i]
             for j in range(i + 1, n):
-                ex = x[j] - x[i]
-                ey = y[j] - y[i]
+                ex = x[j] - xi
+                ey = y[j] - yi
                 d2 = ex * ex + ey * ey
                 if d2 < min_d2:
                     any_overlap = True
@@ -124,6 +129,99 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
             y[i] += dy[i]
 
 
+@njit(cache=True, fastmath=False)
+def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, grid, active, mark, keys):
+    """`resolve_collisions` through cell lists, with bit-identical results.
+
+    The pairs are the same: an overlapping pair lies in adjacent cells of side >= 2r, and
+    from the second pass on it has a member that was pushed in the pass before (two bodies
+    that were not pushed kept their distance), so the search starts only from those. The
+    pushes are summed in the all-pairs loop's order, pairs (i < j) ascending, which gives
+    every agent its partners in ascending index.
+    Scratch: `grid` (`swarmlab.grid.new_grid(n, cell_size(2r))`), `active` (int64[n]),
+    `mark` (uint8[n], zero), `keys` (int64, grown when a pass finds more pairs). Returns keys."""
+    min_d = 2.0 * radius
+    min_d2 = min_d * min_d
+    order, gx, gy, gcx, gcy, acx, acy = grid[3:]
+    n_active = n
+    for i in range(n):
+        active[i] = i
+        dx[i] = 0.0
+        dy[i] = 0.0
+    for _ in range(passes):
+        build(grid, x, y, n)
+        for q in range(n_active):
+            mark[active[q]] = 1
+        n_pairs = 0
+        for q in range(n_active):
+            k = active[q]
+            xk = x[k]
+            yk = y[k]
+            ck = acx[k]
+            rk = acy[k]
+            for ty in range(rk - 1, rk + 2):
+                a0, a1, b0, b1 = row_slices(grid, ck - 1, ck + 1, ty)
+                for seg in range(2):
+                    lo, hi = (a0, a1) if seg == 0 else (b0, b1)
+                    for pos in range(lo, hi):
+                        cx = gcx[pos]
+                        if gcy[pos] != ty or cx < ck - 1 or cx > ck + 1:
+                            continue
+                        m = order[pos]
+                        if m == k or (m < k and mark[m] == 1):  # two searched agents: found from the lower
+                            continue
+                        ex = gx[pos] - xk
+                        ey = gy[pos] - yk
+                        if ex * ex + ey * ey < min_d2:  # the all-pairs test (sign-symmetric)
+                            if n_pairs == keys.shape[0]:
+                                grown = np.empty(2 * n_pairs + 16, np.int64)
+                                grown[:n_pairs] = keys
+                                keys = grown
+                            keys[n_pairs] = min(k, m) * n + max(k, m)
+                            n_pairs += 1
+        for q in range(n_active):
+            mark[active[q]] = 0
+        if n_pairs == 0:
+            return keys
+        keys[:n_pairs].sort()
+        for q in range(n_pairs):
+            i = keys[q] // n
+            j = keys[q] - i * n
+            mark[i] = 1
+            mark[j] = 1
+            ex = x[j] - x[i]
+            ey = y[j] - y[i]
+            d = math.sqrt(ex * ex + ey * ey)
+            if d > 0.0:
+                ux = ex / d
+                uy = ey / d
+            else:  # coincident centres: separate along x, deterministically
+                ux = 1.0
+                uy = 0.0
+            half = 0.5 * (min_d - d)
+            dx[i] -= half * ux
+            dy[i] -= half * uy
+            dx[j] += half * ux
+            dy[j] += half * uy
+        n_active = 0
+        for m in range(n):
+            x[m] += dx[m]
+            y[m] += dy[m]
+            dx[m] = 0.0
+            dy[m] = 0.0
+            if mark[m] == 1:
+                mark[m] = 0
+                active[n_active] = m
+                n_active += 1
+    return keys
+
+
 @njit(cache=True)
 def collide(p, x, y, n, sx, sy):
-    resolve_collisions(x, y, n, p[0], int(p[1]), sx, sy)
+    radius = p[0]
+    passes = int(p[1])
+    if n < GRID_MIN_AGENTS or radius <= 0.0:
+        resolve_collisions(x, y, n, radius, passes, sx, sy)
+    else:
+        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, new_grid(n, p[2]), np.empty(n, np.int64),
+                                np.zeros(n, np.uint8), np.empty(4 * n, np.int64))

@@ -1,0 +1,132 @@
+"""The grid paths of collisions and sensing give the all-pairs results, bit for bit."""
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+from swarmlab import grid, sensors, world
+from swarmlab.sensors import BinaryCone, BinaryConeConfig, sees
+from swarmlab.world import PlaneWorld, WorldConfig
+
+R = 0.075
+
+
+@njit(cache=False)
+def reference_sense(p, x, y, hx, hy, radius, n, reading):
+    """Every ordered pair through `sees`, no shortcuts (noise off)."""
+    reach2 = (p[0] + radius) ** 2
+    for i in range(n):
+        hit = 0
+        for j in range(n):
+            dx = x[j] - x[i]
+            dy = y[j] - y[i]
+            if j != i and dx * dx + dy * dy <= reach2 and sees(dx, dy, hx[i], hy[i], p[0], p[1], p[2], int(p[3]), radius):
+                hit = 1
+        reading[i] = hit
+
+
+def scene(rng, n, side, on_borders, h):
+    x = rng.uniform(-side / 2, side / 2, n)
+    y = rng.uniform(-side / 2, side / 2, n)
+    if on_borders:  # a third exactly on cell borders (and corners), some at distance exactly h
+        k = n // 3
+        x[:k] = np.round(x[:k] / h) * h
+        y[: k // 2] = np.round(y[: k // 2] / h) * h
+        x[k: k + 4] = x[0] + h * np.arange(1, 5)
+        y[k: k + 4] = y[0]
+    heading = rng.uniform(0, 2 * math.pi, n)
+    return x, y, heading
+
+
+@pytest.mark.parametrize("mode", ["body", "centre"])
+@pytest.mark.parametrize("fov", [0.4, 1.5, 3.5, 2 * math.pi])
+@pytest.mark.parametrize("on_borders", [False, True])
+def test_grid_sensing_equals_all_pairs(mode, fov, on_borders):
+    rng = np.random.default_rng(hash((mode, fov, on_borders)) % 2**32)
+    cone = BinaryCone(BinaryConeConfig(mode=mode, fov=fov, range=3.6))
+    p = cone.kernel_params()
+    h = p[sensors._TABLE]
+    n_grid = 0
+    for trial in range(20):
+        n = int(rng.integers(grid.GRID_MIN_AGENTS, 400))
+        side = float(rng.choice([1.0, 5.0, 20.0, 80.0]))
+        x, y, heading = scene(rng, n, side, on_borders, h)
+        hx, hy = np.cos(heading), np.sin(heading)
+        if trial % 4 == 0:  # headings exactly on the pseudo-angle bin edges and axes
+            hx[:8] = [1.0, 0.0, -1.0, 0.0, math.sqrt(0.5), -math.sqrt(0.5), 1.0, -1.0]
+            hy[:8] = [0.0, 1.0, 0.0, -1.0, math.sqrt(0.5), math.sqrt(0.5), -0.0, -0.0]
+        got = np.full(n, -1, np.int64)
+        want = np.full(n, -1, np.int64)
+        sensors.sense(p, x, y, hx, hy, R, n, got, 0, 0)
+        reference_sense(p, x, y, hx, hy, R, n, want)
+        np.testing.assert_array_equal(got, want)
+        n_grid += int(want.sum())
+    assert n_grid > 0  # the scenes do see something
+
+
+def test_small_swarms_sense_like_the_reference():
+    rng = np.random.default_rng(1)
+    p = BinaryCone(BinaryConeConfig()).kernel_params()
+    for _ in range(200):
+        n = int(rng.integers(2, grid.GRID_MIN_AGENTS))
+        x, y, heading = scene(rng, n, 1.5, False, 1.0)
+        hx, hy = np.cos(heading), np.sin(heading)
+        got, want = np.zeros(n, np.int64), np.zeros(n, np.int64)
+        sensors.sense(p, x, y, hx, hy, R, n, got, 0, 0)
+        reference_sense(p, x, y, hx, hy, R, n, want)
+        np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("on_borders", [False, True])
+def test_grid_collisions_equal_all_pairs(on_borders):
+    rng = np.random.default_rng(7 + on_borders)
+    h = grid.cell_size(2 * R)
+    overlaps = 0
+    for _ in range(30):
+        n = int(rng.integers(grid.GRID_MIN_AGENTS, 500))
+        side = float(rng.choice([0.5, 1.5, 4.0]))  # dense: many overlaps, chains of them
+        x, y, _ = scene(rng, n, side, on_borders, h)
+        if on_borders:
+            x[5], y[5] = x[6], y[6]  # coincident centres
+            x[7], y[7] = x[8] + 2 * R, y[8]  # exactly touching: no overlap
+        passes = int(rng.integers(1, 5))
+        xa, ya, xg, yg = x.copy(), y.copy(), x.copy(), y.copy()
+        world.resolve_collisions(xa, ya, n, R, passes, np.empty(n), np.empty(n))
+        world.resolve_collisions_grid(xg, yg, n, R, passes, np.empty(n), np.empty(n), grid.new_grid(n, h),
+                                      np.empty(n, np.int64), np.zeros(n, np.uint8), np.empty(4, np.int64))
+        np.testing.assert_array_equal(xg, xa)
+        np.testing.assert_array_equal(yg, ya)
+        overlaps += int(np.any(xa != x))
+    assert overlaps > 10
+
+
+def test_collide_chooses_the_grid_for_large_swarms_with_the_same_result():
+    n = 300
+    w = PlaneWorld(WorldConfig(n_agents=n, arena_size=3.0))
+    p = w.kernel_params()
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.5, 1.5, n)
+    xa, ya, xg, yg = x.copy(), y.copy(), x.copy(), y.copy()
+    world.collide(p, xg, yg, n, np.empty(n), np.empty(n))
+    world.resolve_collisions(xa, ya, n, R, int(p[1]), np.empty(n), np.empty(n))
+    assert np.any(xa != x)
+    np.testing.assert_array_equal(xg, xa)
+    np.testing.assert_array_equal(yg, ya)
+
+
+def test_grid_lists_every_agent_once_in_its_cell():
+    rng = np.random.default_rng(5)
+    n, h = 1000, 0.3
+    x, y = rng.uniform(-10, 10, n), rng.uniform(-10, 10, n)
+    x[:50] = np.round(x[:50] / h) * h
+    g = grid.new_grid(n, h)
+    grid.build(g, x, y, n)
+    inv_h, ms, start, order, gx, gy, gcx, gcy, acx, acy = g
+    assert sorted(order) == list(range(n))
+    np.testing.assert_array_equal(gx, x[order])
+    np.testing.assert_array_equal(acx, np.floor(x * inv_h[0]).astype(np.int64))
+    for b in range(len(start) - 1):
+        for k in range(start[b], start[b + 1]):
+            assert grid.bucket(gcx[k], gcy[k], ms) == b
+        assert list(order[start[b]:start[b + 1]]) == sorted(order[start[b]:start[b + 1]])
