@@ -48,9 +48,9 @@ def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int) ->
     spikes = _episode(arrays, 0, state, sensors[:, :10], pre, 10, counts)  # warm-up (compile)
     best = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         spikes = _episode(arrays, 0, state, sensors, pre, 10, counts)
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best / sensors.size * 1e6, int(spikes)
 
 
@@ -63,7 +63,7 @@ def bench_caspyan(net: Network, sensors: np.ndarray, pre: int) -> tuple[float, i
         p.load_json(net.to_dict())
         procs.append(p)
     total = 0
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for t in range(sensors.shape[1]):
         for a, p in enumerate(procs):
             for j in range(10):
@@ -71,7 +71,7 @@ def bench_caspyan(net: Network, sensors: np.ndarray, pre: int) -> tuple[float, i
             p.run(pre)
             p.run(10)
             total += sum(o.fires for o in p.outputs)
-    return (time.perf_counter() - t0) / sensors.size * 1e6, total
+    return (time.process_time() - t0) / sensors.size * 1e6, total
 
 
 def main() -> None:
