@@ -142,9 +142,9 @@ class Experiment:
                 stop_reason = "epochs"
             self.write_best()
             self.save_checkpoint()
-            if cfg.get("figures", True):
-                self.write_figures()
             summary = self.write_summary(stop_reason)
+            if cfg.get("figures", True):  # after the summary: a convenience, outside the run's time
+                self.write_figures()
             status = "FINISHED"
             return summary
         except KeyboardInterrupt:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,12 +65,9 @@ def _sqlite_path(uri: str) -> Path | None:
     return Path(uri[len("sqlite:///"):])
 
 
-def client_for(cfg: MlflowConfig):
-    """A client on a store that is known to answer; raises ConfigError in one line otherwise."""
-    uri = resolve_uri(cfg)
-    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
-    os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", str(int(cfg.timeout_seconds)))
-    db = _sqlite_path(uri)
+def check_store_dir(cfg: MlflowConfig) -> None:
+    """A SQLite store's directory can be created and written; raises ConfigError in one line."""
+    db = _sqlite_path(resolve_uri(cfg))
     if db is not None:
         parent = db.parent if str(db.parent) else Path(".")
         try:
@@ -78,6 +76,14 @@ def client_for(cfg: MlflowConfig):
             raise ConfigError(f"logger.tracking_uri: cannot create the store directory {parent} ({exc.strerror})") from None
         if not os.access(parent, os.W_OK) or (db.exists() and not os.access(db, os.W_OK)):
             raise ConfigError(f"logger.tracking_uri: the MLflow store {db} is not writable")
+
+
+def client_for(cfg: MlflowConfig):
+    """A client on a store that is known to answer; raises ConfigError in one line otherwise."""
+    uri = resolve_uri(cfg)
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
+    os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", str(int(cfg.timeout_seconds)))
+    check_store_dir(cfg)
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=uri)
@@ -126,10 +132,31 @@ def flatten(d: Any, prefix: str = "") -> dict[str, str]:
 class MlflowLogger(Logger):
     def __init__(self, cfg: MlflowConfig, **_):
         self.cfg = cfg
-        self.client = client_for(cfg)  # fail early: before any compute
         self.run_id: str | None = None
+        # Importing MLflow and opening (or creating) the store take seconds: do it in a thread
+        # while the episode kernel loads; `start`, before any compute, waits for it and raises
+        # its error (fail early). The store directory is checked here, at once.
+        check_store_dir(cfg)
+        self._client = None
+        self._error: BaseException | None = None
+        self._opening = threading.Thread(target=self._open, name="mlflow-store", daemon=True)
+        self._opening.start()
+
+    def _open(self) -> None:
+        try:
+            self._client = client_for(self.cfg)
+        except BaseException as exc:  # re-raised by `client`
+            self._error = exc
+
+    @property
+    def client(self):
+        self._opening.join()
+        if self._error is not None:
+            raise self._error
+        return self._client
 
     def start(self, cfg: DictConfig, run_dir: Path, configs: dict, run_id: str | None = None) -> str:
+        self.client  # the store answers, or this raises (before any compute)
         from mlflow.entities import Param
         from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
