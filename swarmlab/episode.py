@@ -26,6 +26,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from swarmlab import cache_root, source_key
@@ -167,12 +168,15 @@ class Episode:
         series = np.zeros((n_jobs, ticks, self.fitness.n_features))
         shape = (n_jobs, ticks, n_agents, 4) if record else (0, 1, 1, 4)
         trajectory = np.zeros(shape)
-        self.kernel(
-            np.ascontiguousarray(pos0, dtype=np.float64), np.ascontiguousarray(heading0, dtype=np.float64),
-            job_candidate, job_spawn, np.asarray(spawn_seeds, dtype=np.int64), float(self.world.radius),
-            self.world.kernel_params(), self.dynamics.kernel_params(), self.sensor.kernel_params(),
-            controller_params, self.fitness.kernel_params(), series, trajectory,
-        )
+        # jobs handed to threads one at a time: a batch of unequal networks balances itself
+        # (each job is independent, so the results do not depend on who runs it)
+        with numba.parallel_chunksize(1):
+            self.kernel(
+                np.ascontiguousarray(pos0, dtype=np.float64), np.ascontiguousarray(heading0, dtype=np.float64),
+                job_candidate, job_spawn, np.asarray(spawn_seeds, dtype=np.int64), float(self.world.radius),
+                self.world.kernel_params(), self.dynamics.kernel_params(), self.sensor.kernel_params(),
+                controller_params, self.fitness.kernel_params(), series, trajectory,
+            )
         return series, (trajectory if record else None)
 
     def run(self, genomes, spawn_seeds=None, record=False) -> EpisodeResult:

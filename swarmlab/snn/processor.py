@@ -28,7 +28,8 @@ idx   field           dtype / shape     meaning
 13    max_delay       int64[C]          max over synapses of synapse delay + source axon delay
 ====  ==============  ================  ====================================================
 
-Agent state: ``new_state(net, c, n_agents) -> State`` (a NamedTuple of arrays), one copy of network
+Agent state: ``new_state(net, c, n_agents) -> State`` (a NamedTuple of arrays; here M is network c's own
+neuron count, so a small network in a batch does not pay for a large one), one copy of network
 c per agent (a swarm of robots sharing one controller, each with its own charges).
 
 ====  ==============  ================  ====================================================
@@ -213,8 +214,10 @@ def ring_size(max_delay):
 
 @nb.njit(cache=True)
 def new_state(net, c, n_agents):
-    """Fresh state (all charges 0, nothing pending, now = 0) for n_agents copies of network c."""
-    M = net.threshold.shape[1]
+    """Fresh state (all charges 0, nothing pending, now = 0) for n_agents copies of network c.
+
+    Sized for network c itself (its own neurons, its own delays), not for the batch's largest."""
+    M = max(1, net.n_nodes[c])
     R = ring_size(net.max_delay[c])
     return State(
         np.zeros((n_agents, M), np.int64),
