@@ -2,7 +2,8 @@
 
     python bench/bench_episode.py [--episodes 400] [--peer /path/to/python-with-swarmsim]
 
-Reports milliseconds per 1000-tick episode for N = 10 on one core and on all cores,
+Reports milliseconds per 1000-tick episode for N = 10 on one core (CPU time of the process, the
+minimum of repeats, as for the peer) and on all cores (wall time),
 how the cost grows with N = 10, 100, 1000 (spawn square scaled to keep the density of
 the paper's setting), and the full paper CMA-ES run's wall time. With --peer, the
 paper's simulator (RobotSwarmSimulator, bench/peer_swarmsim.py) is timed in the same
@@ -40,11 +41,12 @@ def ms_per_episode(ep, n_episodes: int, threads: int, repeats: int = 3) -> float
     rng = np.random.default_rng(0)
     genomes = np.clip(np.array(MILLER) + rng.normal(0, 0.1, size=(n_episodes, 4)), 0, 1)
     ep.run(genomes[:2])  # warm-up (compile / cache load)
+    clock = time.process_time if threads == 1 else time.perf_counter  # one core: CPU time, not wall
     best = math.inf
     for _ in range(repeats):
-        t = time.perf_counter()
+        t = clock()
         ep.run(genomes)
-        best = min(best, time.perf_counter() - t)
+        best = min(best, clock() - t)
     return 1000 * best / n_episodes
 
 

@@ -19,18 +19,42 @@ import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "networks"
+MILLER = [0.8, 0.5, 0.85, 0.4]  # the symbolic miller genome, for the same-core comparison
+
+
+def network_path(name: str) -> Path:
+    """The authors' network: from the repository's data/, else the shared data folder beside it."""
+    for base in (ROOT / "data" / "networks", ROOT.parent / "shared" / "data" / "networks"):
+        if (base / name).is_file():
+            return base / name
+    raise FileNotFoundError(name)
+
+
+def symbolic_ms(n_episodes: int) -> float:
+    from swarmlab.assembly import episode_for
+
+    numba.set_num_threads(1)
+    ep = episode_for([])
+    genomes = np.array([MILLER] * n_episodes)
+    ep.run(genomes[:1])
+    best = np.inf
+    for _ in range(3):
+        t = time.process_time()
+        ep.run(genomes)
+        best = min(best, time.process_time() - t)
+    return 1000 * best / n_episodes
 
 
 def swarmlab_ms(ep, net, n_episodes: int, threads: int) -> tuple[float, float]:
     numba.set_num_threads(threads)
     ep.run([net], spawn_seeds=[0])  # warm-up
     seeds = list(range(n_episodes))
+    clock = time.process_time if threads == 1 else time.perf_counter  # one core: CPU time, not wall
     best = np.inf
     for _ in range(3):
-        t = time.perf_counter()
+        t = clock()
         res = ep.run([net], spawn_seeds=seeds)
-        best = min(best, time.perf_counter() - t)
+        best = min(best, clock() - t)
     return 1000 * best / n_episodes, float(res.scores[0, 0])
 
 
@@ -47,11 +71,11 @@ def main() -> None:
 
     cores = numba.config.NUMBA_NUM_THREADS
     ep = episode_for(["controller=snn", f"controller.pre={args.pre}"])
-    print(f"SNN episodes: N=10, T=1000, pre={args.pre}; {cores} cores; budget 8 ms per episode per core")
+    print(f"SNN episodes: N=10, T=1000, pre={args.pre}; {cores} cores; 1 core: CPU time, min of 3")
     print(f"{'network':<26}{'1 core ms/ep':>14}{f'{cores} cores ms/ep':>16}{'caspyan ms/ep':>16}{'ratio':>9}"
           f"{'circliness swarmlab / caspyan':>32}")
     for name in ("authors_mill_7node.json", "authors_mill_52node.json"):
-        net = Network.load(DATA / name)
+        net = Network.load(network_path(name))
         one, score = swarmlab_ms(ep, net, args.episodes, 1)
         allc, _ = swarmlab_ms(ep, net, args.episodes, cores)
         if args.no_caspyan:
@@ -60,6 +84,8 @@ def main() -> None:
             cas, cas_score = caspyan_episode(ep, net, args.pre)
         print(f"{name:<26}{one:>14.2f}{allc:>16.2f}{cas:>16.0f}{cas / one:>9.0f}"
               f"{score:>18.4f} / {cas_score:.4f}")
+        sym = symbolic_ms(args.episodes)  # measured again beside each network, same core, same run
+        print(f"{'':<26}symbolic episode (miller genome) {sym:.2f} ms on 1 core: SNN / symbolic = x{one / sym:.2f}")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ Measured:
 * ``ms_per_episode``: wall time of one complete episode, *including* world construction and
   spawning (``RectangularWorld(config)`` + ``setup()``) and all 1000 ``world.step()`` calls with the
   circliness metric being updated every tick; imports are excluded and nothing is rendered.  The
-  figure is the median over ``--episodes`` repeats of every seed, after one untimed warm-up
+  figure is the minimum over ``--episodes`` repeats of every seed (CPU time of the process, so
+  other processes on the machine do not count), after one untimed warm-up
   episode (swarmsim fills its type registry lazily on first use, which costs about 0.4 s once).
   ``ms_construct`` and ``ms_steps`` split that median into its two parts.
 * ``circliness``: per seed, swarmsim's ``Circliness(avg_history_max=450)`` metric value at the end
@@ -103,13 +104,13 @@ def world_config(seed: int, actions: tuple[float, float, float, float]) -> Recta
 def episode(seed: int, actions: tuple[float, float, float, float]) -> tuple[float, float, float]:
     """Run one episode; return (circliness, construction seconds, stepping seconds)."""
     config = world_config(seed, actions)  # metric objects are fresh for every episode
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     world = RectangularWorld(config)
     world.setup()  # adds the metric and spawns the agents
-    t1 = time.perf_counter()
+    t1 = time.process_time()
     for _ in range(TICKS):
         world.step()
-    t2 = time.perf_counter()
+    t2 = time.process_time()
     assert len(world.population) == N_AGENTS
     (metric,) = world.metrics
     return float(metric.value), t1 - t0, t2 - t1
@@ -157,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
 
     totals = [c + s for c, s in zip(construct, steps)]
     result = {
-        "ms_per_episode": 1e3 * statistics.median(totals),
+        "ms_per_episode": 1e3 * min(totals),
         "ms_construct": 1e3 * statistics.median(construct),
         "ms_steps": 1e3 * statistics.median(steps),
         "episodes_timed": len(totals),

@@ -110,8 +110,6 @@ def main() -> None:
           ep.controller.kernel_params(genomes), ep.fitness.kernel_params(), ticks)
     acc = np.zeros(6, np.uint64)
     profiled(pos[0], head[0], *ps, acc)  # compile
-    # cycles -> ns
-    t0, c0 = time.perf_counter(), time.perf_counter_ns()
     acc[:] = 0
     wall = time.perf_counter()
     for s in range(args.episodes):

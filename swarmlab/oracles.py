@@ -28,7 +28,7 @@ def caspyan_episode(ep, net, pre: int, seed: int = 0) -> tuple[float, float]:
     sx, sy = np.empty(n), np.empty(n)
     series = np.zeros((ep.world.ticks, 2))
     v_max, w_max = ep.dynamics.v_max, ep.dynamics.w_max
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for t in range(ep.world.ticks):
         for a, p in enumerate(procs):
             for j in range(10):
@@ -41,5 +41,5 @@ def caspyan_episode(ep, net, pre: int, seed: int = 0) -> tuple[float, float]:
         world.collide(world_p, x, y, n, sx, sy)
         sensors.sense(sens_p, x, y, hx, hy, radius, n, reading, seed, t)
         fitness.tick(fit_p, x, y, hx, hy, n, series[t])
-    elapsed = time.perf_counter() - t0
+    elapsed = time.process_time() - t0
     return 1000 * elapsed, float(ep.fitness.reduce(series[None])[0])
