@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-GRID_MIN_AGENTS = 128  # from this many agents on, collisions and sensing use the grid
+GRID_MIN_AGENTS = 64  # from this many agents on, collisions and sensing use the grid
 
 # relative slack of a cell over the interaction range: floor(x / h) may round either way at a border
 _SLACK = 1e-9
