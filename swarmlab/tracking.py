@@ -145,7 +145,7 @@ class MlflowLogger(Logger):
     def _open(self) -> None:
         try:
             self._client = client_for(self.cfg)
-        except BaseException as exc:  # re-raised by `client`
+        except BaseException as exc:  # noqa: BLE001 -- re-raised by `client`, in the main thread
             self._error = exc
 
     @property
@@ -156,7 +156,7 @@ class MlflowLogger(Logger):
         return self._client
 
     def start(self, cfg: DictConfig, run_dir: Path, configs: dict, run_id: str | None = None) -> str:
-        self.client  # the store answers, or this raises (before any compute)
+        _ = self.client  # the store answers, or this raises (before any compute)
         from mlflow.entities import Param
         from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 

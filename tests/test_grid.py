@@ -122,7 +122,7 @@ def test_grid_lists_every_agent_once_in_its_cell():
     x[:50] = np.round(x[:50] / h) * h
     g = grid.new_grid(n, h)
     grid.build(g, x, y, n)
-    inv_h, ms, start, order, gx, gy, gcx, gcy, acx, acy = g
+    inv_h, ms, start, order, gx, _, gcx, gcy, acx, _ = g
     assert sorted(order) == list(range(n))
     np.testing.assert_array_equal(gx, x[order])
     np.testing.assert_array_equal(acx, np.floor(x * inv_h[0]).astype(np.int64))
