@@ -39,7 +39,7 @@ idx   field           dtype / shape     meaning
 1     last_event      int64[A, M]       cycle of the last incoming event, -1 = never
 2     ring_weight     int64[A, R, M]    events due at cycle t (slot t & (R-1)) for neuron m:
                                         0 = none, else EVENT_BIAS + summed weight
-3     ring_targets    uint32[A, R, M+1] the neurons with an event in that slot (ring_count of them)
+3     ring_targets    uint32[A, R, M]   the neurons with an event in that slot (ring_count of them)
 4     ring_count      int64[A, R]
 5     candidates      uint32[A, M]      neurons over threshold after the latest cycle's events:
                                         Caspian's queued neurons, which fire in the next cycle
@@ -87,13 +87,6 @@ __all__ = [
 LEAK_LUT = np.array(
     [512, 535, 558, 583, 609, 636, 664, 693, 724, 756, 790, 825, 861, 899, 939, 981], dtype=np.int64
 )
-# LEAK_FACTOR[L, r] = LUT[(tau - r) * (16 >> L)] for a remainder r = gap mod tau != 0, and 1024
-# (no change: (m * 1024) >> 10 = m) for r = 0, so the lump leak needs no branch.
-LEAK_FACTOR = np.full((5, 16), 1024, dtype=np.int64)
-for _L in range(5):
-    for _r in range(1, 1 << _L):
-        LEAK_FACTOR[_L, _r] = LEAK_LUT[((1 << _L) - _r) * (16 >> _L)]
-del _L, _r
 MAX_INPUT_OFFSET = 255  # latest cycle (relative to now) apply_spike may target
 ENCODER_CHARGE = 255  # int(1.0 * 255): the charge of a normalised input spike of value 1
 INT16_MIN = -32768
@@ -223,7 +216,7 @@ def new_state(net, c, n_agents):
         np.zeros((n_agents, M), np.int64),
         np.full((n_agents, M), -1, np.int64),
         np.zeros((n_agents, R, M), np.int64),
-        np.zeros((n_agents, R, M + 1), np.uint32),  # + 1: _schedule writes one past the list
+        np.zeros((n_agents, R, M), np.uint32),
         np.zeros((n_agents, R), np.int64),
         np.zeros((n_agents, M), np.uint32),
         np.zeros(n_agents, np.int64),
@@ -242,39 +235,41 @@ def reset_state(state, a):
     state.now[a] = 0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _schedule(state, a, slot, m, w):
     # Events for the same (cycle, neuron) are summed.  This is exact: Caspian refreshes (leaks,
     # clamps) a neuron once, at its first event of the cycle, then adds each weight; the fire
     # check happens only in the next cycle's fire phase, on the final charge.  A neuron queued on
     # the way (over, then back under) does not fire, and a final charge over threshold implies it
     # was queued, so only the sum matters.  The bias marks "has an event" even for a sum of 0
-    # (weight-0 events still refresh, i.e. leak, the neuron).  Branch-free: the target is always
-    # written at the end of the slot's list, and the list grows only for a first event.
+    # (weight-0 events still refresh, i.e. leak, the neuron).
     acc = state.ring_weight[a, slot, m]
-    k = state.ring_count[a, slot]
-    state.ring_targets[a, slot, k] = m
-    first = acc == 0
-    state.ring_count[a, slot] = k + first
-    state.ring_weight[a, slot, m] = acc + w + first * EVENT_BIAS
+    if acc == 0:
+        k = state.ring_count[a, slot]
+        state.ring_targets[a, slot, k] = m
+        state.ring_count[a, slot] = k + 1
+        acc = EVENT_BIAS
+    state.ring_weight[a, slot, m] = acc + w
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True)
 def _leak(charge, gap, leak, x86_wrap):
-    """Caspian's lump leak of `charge` over `gap` cycles with tau = 2**leak (leak >= 0), no branches.
-
-    s >= 32 leaves nothing without a test: |charge| < 2**31, and the shift is capped below 64."""
-    sign = charge >> 63  # 0 or -1
-    m = (charge ^ sign) - sign
+    """Caspian's lump leak of `charge` over `gap` cycles with tau = 2**leak (leak >= 0)."""
+    m = -charge if charge < 0 else charge
+    tau = 1 << leak
     s = gap >> leak
-    m = (m * LEAK_FACTOR[leak, gap & ((1 << leak) - 1)]) >> 10
+    r = gap & (tau - 1)
+    if r != 0:
+        m = (m * LEAK_LUT[(tau - r) * (16 >> leak)]) >> 10
     if x86_wrap:
         # Caspian C++ shifts a 32-bit int; x86-64 takes the count mod 32.
         m = m >> (s & 31)
+    elif s >= 32:
+        # Intended behaviour (and caspyan's): fully leaked.  Also keeps the shift count < 64.
+        m = 0
     else:
-        # Intended behaviour (and caspyan's): fully leaked.
-        m = m >> min(s, 63)
-    return (m ^ sign) - sign
+        m = m >> s
+    return -m if charge < 0 else m
 
 
 @nb.njit(cache=True)
@@ -283,7 +278,7 @@ def _cycle(net, c, state, a, t, nc, counts, x86_wrap):
 
     Output fires are added to counts.  Full arrays are indexed directly (per-agent views would
     cost reference counting per call), and loaded indices are cast to unsigned, which spares
-    numba's negative-index wraparound.  The per-event work has no data-dependent branches.
+    numba's negative-index wraparound.
     """
     mask = state.ring_count.shape[1] - 1
     # 1. Fire phase.  Every queued neuron is still over threshold: it was queued on its final
@@ -309,16 +304,20 @@ def _cycle(net, c, state, a, t, nc, counts, x86_wrap):
         state.ring_weight[a, slot, m] = 0
         q = state.charge[a, m]
         lk = net.leak[c, m]
-        # No leak (-1) is a gap of 0 at tau = 1; a neuron that never had an event has charge 0,
-        # and a charge of 0 leaks to 0.
-        gap = t - state.last_event[a, m] if lk >= 0 else 0
-        q = _leak(q, gap, max(lk, 0), x86_wrap)
+        # A charge of 0 leaks to 0; a neuron that never had an event has charge 0.
+        if lk >= 0 and q != 0:
+            q = _leak(q, t - state.last_event[a, m], lk, x86_wrap)
         state.last_event[a, m] = t
         # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
-        q = min(max(q, INT16_MIN), INT16_MAX) + w
+        if q > INT16_MAX:
+            q = INT16_MAX
+        elif q < INT16_MIN:
+            q = INT16_MIN
+        q += w
         state.charge[a, m] = q
-        state.candidates[a, nc] = m
-        nc += q > net.threshold[c, m]
+        if q > net.threshold[c, m]:
+            state.candidates[a, nc] = m
+            nc += 1
     state.ring_count[a, slot] = 0
     return nc
 
