@@ -34,6 +34,8 @@ class SwarmlabConfig:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
+        check(self.resume is None or (isinstance(self.resume, str) and self.resume.strip() != ""), "resume",
+              "the path of a run directory or checkpoint file", self.resume)
 
 
 ConfigStore.instance().store(name="swarmlab_schema", node=SwarmlabConfig)

@@ -36,14 +36,15 @@ class RateConfig:
     levels: int = 0  # 0: no extra binning (cycles + 1 levels per output, 2*cycles + 1 per pair)
 
     def __post_init__(self) -> None:
-        check(self.cycles >= 1, "decoder.cycles", "a positive integer", self.cycles)
+        check(1 <= self.cycles <= 10**6, "decoder.cycles", "an integer in [1, 1000000]", self.cycles)
         for key in ("v_pair", "w_pair"):
             pair = list(getattr(self, key))
             check(len(pair) == 2 and all(isinstance(o, int) and o >= 0 for o in pair) and pair[0] != pair[1],
                   f"decoder.{key}", "two distinct output indices >= 0", pair)
         check(self.sign_v in (-1.0, 1.0), "decoder.sign_v", "+1 or -1", self.sign_v)
         check(self.sign_w in (-1.0, 1.0), "decoder.sign_w", "+1 or -1", self.sign_w)
-        check(self.levels == 0 or self.levels >= 2, "decoder.levels", "0 (off) or an integer >= 2", self.levels)
+        check(self.levels == 0 or 2 <= self.levels <= 10**6, "decoder.levels", "0 (off) or an integer in [2, 1000000]",
+              self.levels)
 
 
 @decoders.register("rate", RateConfig)

@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 
 from swarmlab.contracts import Dynamics
-from swarmlab.errors import check
+from swarmlab.errors import check, check_finite
 from swarmlab.registry import dynamics
 
 
@@ -21,9 +21,12 @@ class UnicycleConfig:
     dt: float = 1.0 / 7.5  # s per tick
 
     def __post_init__(self) -> None:
-        check(self.v_max > 0, "dynamics.v_max", "a positive speed in m/s", self.v_max)
-        check(self.w_max > 0, "dynamics.w_max", "a positive turn rate in rad/s", self.w_max)
-        check(self.dt > 0, "dynamics.dt", "a positive tick length in s", self.dt)
+        check_finite("dynamics.v_max", self.v_max, "a positive finite speed in m/s", 0, low_open=True)
+        check_finite("dynamics.w_max", self.w_max, "a positive finite turn rate in rad/s", 0, low_open=True)
+        check_finite("dynamics.dt", self.dt, "a positive finite tick length in s", 0, low_open=True)
+        # one tick must move an agent a representable distance (positions are squared by the sensors)
+        check(self.v_max * self.dt < 1e100, "dynamics.dt", f"a tick length that keeps v_max * dt below 1e100 m "
+              f"(v_max = {self.v_max})", self.dt)
 
 
 @dynamics.register("unicycle", UnicycleConfig)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from swarmlab.contracts import Encoder
-from swarmlab.errors import check
+from swarmlab.errors import check, check_finite
 from swarmlab.registry import encoders
 from swarmlab.snn.processor import MAX_INPUT_OFFSET
 
@@ -29,7 +29,7 @@ class OneHotConfig:
     def __post_init__(self) -> None:
         check(1 <= self.cycles <= MAX_INPUT_OFFSET + 1, "encoder.cycles", f"an integer in [1, {MAX_INPUT_OFFSET + 1}]",
               self.cycles)
-        check(0 <= self.value <= 1, "encoder.value", "a spike value in [0, 1]", self.value)
+        check_finite("encoder.value", self.value, "a spike value in [0, 1]", 0, 1)
 
 
 @encoders.register("onehot", OneHotConfig)

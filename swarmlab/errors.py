@@ -9,3 +9,21 @@ def check(condition: bool, field: str, expected: str, got: object) -> None:
     """Raise a ConfigError naming `field` unless `condition` holds."""
     if not condition:
         raise ConfigError(f"{field}: expected {expected}, got {got!r}")
+
+
+def is_number(v: object) -> bool:
+    """A real number (not a bool)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def check_finite(field: str, value: object, expected: str, low: float | None = None, high: float | None = None,
+                 low_open: bool = False) -> None:
+    """`value` is a finite number in [low, high] (or (low, high] with low_open); else a ConfigError naming `field`."""
+    import math
+
+    ok = is_number(value) and math.isfinite(value)
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value <= high
+    check(ok, field, expected, value)

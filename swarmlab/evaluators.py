@@ -68,6 +68,8 @@ class JoblibConfig:
 
     def __post_init__(self) -> None:
         check(self.n_jobs >= 1, "evaluator.n_jobs", "a positive integer", self.n_jobs)
+        check(self.backend in ("loky", "multiprocessing", "threading", "sequential", "dask"), "evaluator.backend",
+              "one of loky, multiprocessing, threading, sequential, dask", self.backend)
         check(self.threads_per_job >= 1, "evaluator.threads_per_job", "a positive integer", self.threads_per_job)
 
 

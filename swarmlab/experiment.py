@@ -9,22 +9,32 @@ Outputs in the run directory (Hydra's output directory under outputs/):
   best_genome.json     the best controller found so far
   checkpoint.pkl       optimiser + generator state, for resume (atomic)
   summary.json         written last, only when the run ends normally
+
+What running again in a used directory means (finished: refused; interrupted: resumed;
+abandoned: set aside and started clean) is `swarmlab.rundir`'s. SIGINT and SIGTERM stop
+the run at the next safe point (never inside a file or store write): the MLflow run is
+marked KILLED and one line names the checkpoint's epoch and the command that resumes.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pickle
+import signal
+import sys
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from swarmlab import registry
+from swarmlab import registry, rundir
 from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
-from swarmlab.files import atomic_write_json, atomic_write_text
+from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -38,6 +48,49 @@ def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: di
         **{k: round(v, 6) for k, v in times.items()},
         "fitness": [float(f) for f in fitness],
     }
+
+
+class Interrupts:
+    """SIGINT / SIGTERM handling: a signal raises KeyboardInterrupt only inside `compute()` (ask,
+    evaluate, tell: no file or store is being written); anywhere else it is held until the loop
+    reaches `check()`, so a checkpoint, a history line or an MLflow write is never cut in half.
+    A second signal while one is held raises at once."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.safe = False
+        self.previous: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        held = self.signum is not None
+        self.signum = signum
+        if self.safe or held:
+            self.safe = False
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return  # signals reach the main thread only (a launcher's worker thread cannot install them)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.previous[sig] = signal.signal(sig, self._handler)
+
+    def restore(self) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+        self.previous.clear()
+
+    @contextlib.contextmanager
+    def compute(self):
+        self.check()
+        self.safe = True
+        try:
+            yield
+        finally:
+            self.safe = False
+
+    def check(self) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
 
 
 class Experiment:
@@ -55,12 +108,17 @@ class Experiment:
             self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
             output_dir=self.run_dir, template=self.episode.controller,
         )
-        self.history_path = self.run_dir / "history.jsonl"
-        self.checkpoint_path = self.run_dir / "checkpoint.pkl"
+        self.history_path = self.run_dir / rundir.HISTORY
+        self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
         self.epoch = 0
+        self.checkpoint_epoch = 0
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
         self.run_id = None
+        self.interrupts = Interrupts()
+
+    def config_dict(self) -> dict:
+        return OmegaConf.to_container(self.cfg, resolve=True)
 
     # -- checkpoints ---------------------------------------------------------------
     def save_checkpoint(self) -> None:
@@ -69,30 +127,24 @@ class Experiment:
             "optimizer": self.optimizer.state(),
             "wall_seconds": self.wall_seconds(),
             "run_id": self.run_id,
+            "config": self.config_dict(),
         }
-        tmp = self.checkpoint_path.with_name(f".checkpoint.{os.getpid()}.tmp")
-        tmp.write_bytes(pickle.dumps(state))
-        os.replace(tmp, self.checkpoint_path)
+        atomic_write_bytes(self.checkpoint_path, pickle.dumps(state), sync=True)
+        self.checkpoint_epoch = self.epoch
 
-    def restore(self, path: Path) -> None:
-        path = Path(path)
-        if path.is_dir():
-            path = path / "checkpoint.pkl"
-        if not path.is_file():
-            raise ConfigError(f"resume: checkpoint file {path} not found")
+    def restore(self, path: Path, state: dict | None = None) -> None:
+        path = rundir.checkpoint_path(path)
+        state = rundir.read_checkpoint(path) if state is None else state
+        rundir.check_same_config(state.get("config"), self.config_dict(), path)
         try:
-            state = pickle.loads(path.read_bytes())
             self.optimizer.restore(state["optimizer"])
-            epoch = int(state["epoch"])
         except Exception as exc:
             raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
-        self.epoch = epoch
+        self.epoch = self.checkpoint_epoch = int(state["epoch"])
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
         self.run_id = state.get("run_id")
-        # history past the checkpoint belongs to epochs that will be re-run
-        if self.history_path.exists():
-            lines = self.history_path.read_text().splitlines()[:epoch]
-            atomic_write_text(self.history_path, "".join(line + "\n" for line in lines))
+        # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too
+        rundir.repair_history(self.history_path, self.epoch)
 
     def wall_seconds(self) -> float:
         return self.elapsed_before + time.perf_counter() - self.started
@@ -102,30 +154,32 @@ class Experiment:
         from tqdm import tqdm
 
         cfg = self.cfg
-        if self.logger is not None:
-            self.run_id = self.logger.start(self.cfg, self.run_dir, self.configs, run_id=self.run_id)
-        stop_reason = None
+        self.interrupts.install()
         status = "FAILED"
-        bar = tqdm(total=int(cfg.epochs), initial=self.epoch, disable=not cfg.progress, unit="epoch",
-                   dynamic_ncols=True, desc=self.configs["controller"].name)
+        bar = None
         try:
-            with open(self.history_path, "a") as history:
+            if self.logger is not None:
+                self.run_id = self.logger.start(self.cfg, self.run_dir, self.configs, run_id=self.run_id)
+            stop_reason = None
+            bar = tqdm(total=int(cfg.epochs), initial=self.epoch, disable=not cfg.progress, unit="epoch",
+                       dynamic_ncols=True, desc=self.configs["controller"].name)
+            with LineLog(self.history_path) as history:
                 while self.epoch < int(cfg.epochs):
-                    t0 = time.perf_counter()
-                    genomes = self.optimizer.ask()
-                    t1 = time.perf_counter()
-                    result = self.evaluator.evaluate(self.episode, genomes)
-                    t2 = time.perf_counter()
-                    self.optimizer.tell(genomes, result.fitness)
-                    t3 = time.perf_counter()
+                    with self.interrupts.compute():
+                        t0 = time.perf_counter()
+                        genomes = self.optimizer.ask()
+                        t1 = time.perf_counter()
+                        result = self.evaluator.evaluate(self.episode, genomes)
+                        t2 = time.perf_counter()
+                        self.optimizer.tell(genomes, result.fitness)
+                        t3 = time.perf_counter()
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
                     extra = self.optimizer.epoch_stats()
                     times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                              "wall_seconds": self.wall_seconds()}
                     record = _epoch_record(self.epoch, result.fitness, best_fitness, times, extra)
-                    history.write(json.dumps(record) + "\n")
-                    history.flush()
+                    history.write(json.dumps(record))
                     if self.logger is not None:
                         self.logger.log_epoch(self.epoch, record)
                     bar.set_postfix(best=f"{best_fitness:.4f}", refresh=False)
@@ -133,10 +187,13 @@ class Experiment:
                     stop_reason = self.optimizer.stop()
                     every = int(cfg.checkpoint_every)
                     if every and self.epoch % every == 0:
+                        history.sync()
                         self.write_best()
                         self.save_checkpoint()
+                    self.interrupts.check()
                     if stop_reason:
                         break
+                history.sync()
             bar.close()
             if stop_reason is None:
                 stop_reason = "epochs"
@@ -150,11 +207,20 @@ class Experiment:
         except KeyboardInterrupt:
             status = "KILLED"
             raise
+        except OSError as exc:  # a full disk, a vanished directory: one line, the checkpoint stays usable
+            where = exc.filename or self.run_dir
+            raise ConfigError(f"{where}: cannot write ({exc.strerror or exc}); the run stopped at epoch {self.epoch}, "
+                              f"its checkpoint holds epoch {self.checkpoint_epoch}; free space, then resume with: "
+                              f"{rundir.resume_command(self.run_dir)}") from None
         finally:
-            bar.close()
-            self.evaluator.close()
-            if self.logger is not None:
-                self.logger.finish(status, self.run_dir)
+            if bar is not None:
+                bar.close()
+            try:
+                self.evaluator.close()
+                if self.logger is not None:
+                    self.logger.finish(status, self.run_dir)
+            finally:
+                self.interrupts.restore()
 
     def write_best(self) -> None:
         genome, _ = self.optimizer.best
@@ -185,22 +251,46 @@ class Experiment:
             "spawn_seeds": list(self.configs["world"].spawn_seeds),
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items()},
         }
-        atomic_write_json(self.run_dir / "summary.json", summary)
+        atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
         return summary
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
+    """Run (or continue) the experiment of `cfg` in `run_dir`, by the rules of `swarmlab.rundir`.
+
+    An interrupt (SIGINT, SIGTERM) ends in one line on stderr and SystemExit(128 + signal)."""
     run_dir = Path(run_dir)
     resume = cfg.get("resume")
     if resume:
-        resume_path = Path(str(resume))
-        run_dir = resume_path if resume_path.is_dir() else resume_path.parent
-    elif (run_dir / "checkpoint.pkl").is_file() and not (run_dir / "summary.json").is_file():
-        resume = str(run_dir)  # same command, same directory: continue
-    run_dir.mkdir(parents=True, exist_ok=True)
+        ckpt = rundir.checkpoint_path(resume)
+        run_dir = ckpt.parent
+        key = "resume"
+    else:
+        ckpt = run_dir / rundir.CHECKPOINT
+        key = "hydra.run.dir"
+    if not run_dir.is_dir():
+        raise ConfigError(f"{key}: {run_dir} is not a directory")
     if not os.access(run_dir, os.W_OK):
         raise ConfigError(f"{run_dir}: output directory is not writable")
-    exp = Experiment(cfg, run_dir)
-    if resume:
-        exp.restore(Path(str(resume)))
-    return exp.run()
+    with rundir.DirLock(run_dir):
+        s = rundir.check_reusable(run_dir, key)  # finished: refused; interrupted: the checkpoint must read
+        if resume and s != "interrupted":
+            rundir.read_checkpoint(ckpt)  # names the missing checkpoint
+        state = rundir.read_checkpoint(ckpt) if s == "interrupted" else None
+        if state is not None:  # compare the settings before anything is built or written
+            rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
+        if s == "abandoned":
+            rundir.set_aside(run_dir)
+        exp = Experiment(cfg, run_dir)
+        if state is not None:
+            exp.restore(ckpt, state)
+        try:
+            return exp.run()
+        except KeyboardInterrupt:
+            signum = exp.interrupts.signum or signal.SIGINT
+            name = signal.Signals(signum).name
+            held = (f"the checkpoint holds epoch {exp.checkpoint_epoch}" if exp.checkpoint_path.exists()
+                    else "no checkpoint was written yet")
+            print(f"swarmlab: interrupted by {name} at epoch {exp.epoch}; {held}; resume with: "
+                  f"{rundir.resume_command(run_dir)}", file=sys.stderr)
+            raise SystemExit(128 + int(signum)) from None

@@ -1,4 +1,8 @@
-"""Output files are written whole or not at all: write a temporary file, then rename."""
+"""Output files are written whole or not at all: write a temporary file, then rename.
+
+Files get the usual permissions (0666 less the umask, like any other file the user makes),
+and a failed write (a full disk) leaves neither a partial file nor the temporary one.
+"""
 from __future__ import annotations
 
 import json
@@ -7,12 +11,66 @@ from pathlib import Path
 from typing import Any
 
 
-def atomic_write_text(path: Path, text: str) -> None:
+def atomic_write_bytes(path: Path, data: bytes, sync: bool = False) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            if sync:
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
 
 
-def atomic_write_json(path: Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+def atomic_write_text(path: Path, text: str, sync: bool = False) -> None:
+    atomic_write_bytes(path, text.encode(), sync=sync)
+
+
+def atomic_write_json(path: Path, data: Any, sort_keys: bool = False) -> None:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=sort_keys) + "\n")
+
+
+class LineLog:
+    """An append-only file of whole lines: a line that cannot be written completely is taken back."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.file = open(self.path, "ab", buffering=0)  # unbuffered: nothing left over to fail at close
+
+    def write(self, line: str) -> None:
+        data = (line.rstrip("\n") + "\n").encode()
+        offset = self.file.seek(0, os.SEEK_END)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[self.file.write(view):]
+        except OSError:
+            try:  # take the partial line back, so the file holds whole lines only
+                self.file.truncate(offset)
+                self.file.seek(offset)
+            except OSError:
+                pass
+            raise
+
+    def sync(self) -> None:
+        os.fsync(self.file.fileno())
+
+    def close(self) -> None:
+        try:
+            self.file.close()
+        except OSError:
+            pass
+
+    def __enter__(self) -> "LineLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

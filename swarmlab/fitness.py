@@ -34,6 +34,7 @@ class CirclinessConfig:
 
     def __post_init__(self) -> None:
         check(self.window >= 1, "fitness.window", "a positive number of ticks", self.window)
+        check(not isinstance(self.window, bool), "fitness.window", "a number of ticks", self.window)
 
 
 @fitnesses.register("circliness", CirclinessConfig)

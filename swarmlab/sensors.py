@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from swarmlab.contracts import Sensor
-from swarmlab.errors import check
+from swarmlab.errors import check, check_finite, is_number
 from swarmlab.registry import sensors
 
 MODES = {"body": 0, "centre": 1}
@@ -40,11 +40,13 @@ class BinaryConeConfig:
     noise_seed: int = 0
 
     def __post_init__(self) -> None:
-        check(self.range > 0, "sensor.range", "a positive length in m", self.range)
-        check(0 < self.fov <= 2 * math.pi, "sensor.fov", "an angle in (0, 2 pi] rad", self.fov)
+        check_finite("sensor.range", self.range, "a positive finite length in m", 0, low_open=True)
+        check_finite("sensor.fov", self.fov, "an angle in (0, 2 pi] rad", 0, 2 * math.pi, low_open=True)
         check(self.mode in MODES, "sensor.mode", f"one of {sorted(MODES)}", self.mode)
-        check(0 <= self.p_false_positive <= 1, "sensor.p_false_positive", "a probability in [0, 1]", self.p_false_positive)
-        check(0 <= self.p_false_negative <= 1, "sensor.p_false_negative", "a probability in [0, 1]", self.p_false_negative)
+        check_finite("sensor.p_false_positive", self.p_false_positive, "a probability in [0, 1]", 0, 1)
+        check_finite("sensor.p_false_negative", self.p_false_negative, "a probability in [0, 1]", 0, 1)
+        check(is_number(self.noise_seed) and 0 <= self.noise_seed < 2**63, "sensor.noise_seed",
+              "an integer in [0, 2**63)", self.noise_seed)
 
 
 @sensors.register("binary_cone", BinaryConeConfig)

@@ -11,12 +11,20 @@ For sweeps, `SweepCallback` creates the store, the experiment and one parent run
 any job starts (parallel jobs creating a fresh SQLite store at once lose runs) and hands
 the parent's id to the jobs through $SWARMLAB_MLFLOW_PARENT (MLFLOW_RUN_ID would
 override the parent link, so it is never set).
+
+Any number of processes may share one store. For a SQLite store, creating and migrating
+it (the first query of a client) and creating the experiment happen under an
+inter-process file lock next to the database (`<db>.lock`), and every write is retried
+with backoff while SQLite answers "database is locked".
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import random
 import subprocess
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +52,19 @@ class MlflowConfig:
     experiment_name: str = "swarmlab"
     run_name: str | None = None
     timeout_seconds: float = 10.0  # a tracking server that does not answer in time fails the run early
+    lock_seconds: float = 300.0  # longest wait for the store's lock / a locked SQLite database
+
+    def __post_init__(self) -> None:
+        import math
+
+        from swarmlab.errors import check
+
+        for key in ("timeout_seconds", "lock_seconds"):
+            v = getattr(self, key)
+            check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0,
+                  f"logger.{key}", "a positive finite number of seconds", v)
+        check(bool(self.experiment_name and self.experiment_name.strip()), "logger.experiment_name",
+              "a non-empty name", self.experiment_name)
 
 
 def resolve_uri(cfg: MlflowConfig) -> str:
@@ -64,6 +85,46 @@ def _sqlite_path(uri: str) -> Path | None:
     return Path(uri[len("sqlite:///"):])
 
 
+@contextlib.contextmanager
+def store_lock(uri: str, seconds: float = 300.0):
+    """Hold the inter-process lock of a SQLite store (no-op for other stores)."""
+    db = _sqlite_path(uri)
+    if db is None:
+        yield
+        return
+    from filelock import FileLock, Timeout
+
+    lock = FileLock(str(db) + ".lock", mode=0o666)
+    try:
+        lock.acquire(timeout=seconds)
+    except Timeout:
+        raise ConfigError(f"logger.tracking_uri: the MLflow store {db} stayed locked for {seconds:g} s "
+                          f"(lock file {db}.lock)") from None
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def _locked(exc: BaseException) -> bool:
+    text = f"{type(exc).__name__} {exc}".lower()
+    return "database is locked" in text or "database is busy" in text or "database table is locked" in text
+
+
+def retry(fn, *args, seconds: float = 300.0, **kwargs):
+    """Call fn, retrying with exponential backoff (and jitter) while SQLite says it is locked."""
+    deadline = time.monotonic() + seconds
+    delay = 0.05
+    while True:
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:
+            if not _locked(exc) or time.monotonic() + delay > deadline:
+                raise
+            time.sleep(delay * (0.5 + random.random()))
+            delay = min(delay * 2, 2.0)
+
+
 def client_for(cfg: MlflowConfig):
     """A client on a store that is known to answer; raises ConfigError in one line otherwise."""
     uri = resolve_uri(cfg)
@@ -80,9 +141,15 @@ def client_for(cfg: MlflowConfig):
             raise ConfigError(f"logger.tracking_uri: the MLflow store {db} is not writable")
     from mlflow.tracking import MlflowClient
 
-    client = MlflowClient(tracking_uri=uri)
+    from swarmlab.validate import check_store
+
+    check_store(cfg)  # the quick checks first: a bad URI or file fails in one line, at once
     try:
-        client.search_experiments(max_results=1)
+        with store_lock(uri, cfg.lock_seconds):  # store creation and migration: one process at a time
+            client = MlflowClient(tracking_uri=uri)
+            retry(client.search_experiments, max_results=1, seconds=cfg.lock_seconds)
+    except ConfigError:
+        raise
     except Exception as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ConfigError(f"logger.tracking_uri: MLflow store {uri} is not reachable ({first[:200]})") from None
@@ -90,17 +157,16 @@ def client_for(cfg: MlflowConfig):
 
 
 def experiment_id(client, cfg: MlflowConfig) -> str:
-    exp = client.get_experiment_by_name(cfg.experiment_name)
+    exp = retry(client.get_experiment_by_name, cfg.experiment_name, seconds=cfg.lock_seconds)
     if exp is not None:
         return exp.experiment_id
-    try:
-        return client.create_experiment(cfg.experiment_name,
-                                        artifact_location=_artifact_location(cfg, resolve_uri(cfg)))
-    except Exception:  # created meanwhile by a parallel job
-        exp = client.get_experiment_by_name(cfg.experiment_name)
-        if exp is None:
-            raise
-        return exp.experiment_id
+    uri = resolve_uri(cfg)
+    with store_lock(uri, cfg.lock_seconds):
+        exp = retry(client.get_experiment_by_name, cfg.experiment_name, seconds=cfg.lock_seconds)
+        if exp is not None:  # created meanwhile by another process
+            return exp.experiment_id
+        return retry(client.create_experiment, cfg.experiment_name,
+                     artifact_location=_artifact_location(cfg, uri), seconds=cfg.lock_seconds)
 
 
 def git_commit() -> str | None:
@@ -128,16 +194,26 @@ class MlflowLogger(Logger):
         self.cfg = cfg
         self.client = client_for(cfg)  # fail early: before any compute
         self.run_id: str | None = None
+        self.last_step = 0  # the last metric step the store holds for this run
+
+    def _retry(self, fn, *args, **kwargs):
+        return retry(fn, *args, seconds=self.cfg.lock_seconds, **kwargs)
 
     def start(self, cfg: DictConfig, run_dir: Path, configs: dict, run_id: str | None = None) -> str:
         from mlflow.entities import Param
         from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
-        if run_id:  # resume: continue the same run
-            self.client.update_run(run_id, status="RUNNING")
+        run_dir = Path(run_dir).absolute()
+        exp_id = experiment_id(self.client, self.cfg)
+        self.mark_orphans(exp_id, run_dir, keep=run_id)
+        if run_id and not self._exists(run_id):
+            run_id = None  # the checkpoint's run is not in this store: record the rest as a new run
+        if run_id:  # resume: continue the same run, from the step after the last one the store holds
+            self._retry(self.client.update_run, run_id, status="RUNNING")
+            history = self._retry(self.client.get_metric_history, run_id, "best")
+            self.last_step = max((m.step for m in history), default=0)
             self.run_id = run_id
             return run_id
-        exp_id = experiment_id(self.client, self.cfg)
         tags = {c: configs[c].name for c in COMPONENT_TAGS if c in configs}
         tags.update({"seed": str(cfg.seed), "run_dir": str(run_dir)})
         tags.update({str(k): str(v) for k, v in (cfg.get("tags") or {}).items()})
@@ -149,36 +225,60 @@ class MlflowLogger(Logger):
         parent = os.environ.get(PARENT_ENV)
         if parent:
             tags[MLFLOW_PARENT_RUN_ID] = parent
-        run = self.client.create_run(exp_id, tags=tags, run_name=name)
+        run = self._retry(self.client.create_run, exp_id, tags=tags, run_name=name)
         self.run_id = run.info.run_id
+        self.last_step = 0
         params = flatten(OmegaConf.to_container(cfg, resolve=True))
         items = [Param(k, v[:6000]) for k, v in sorted(params.items())]
         for i in range(0, len(items), 100):  # log_batch takes at most 100 params
-            self.client.log_batch(self.run_id, params=items[i:i + 100])
+            self._retry(self.client.log_batch, self.run_id, params=items[i:i + 100])
         return self.run_id
 
-    def log_epoch(self, epoch: int, record: dict) -> None:
-        import time
+    def _exists(self, run_id: str) -> bool:
+        try:
+            self._retry(self.client.get_run, run_id)
+            return True
+        except Exception:
+            return False
 
+    def mark_orphans(self, exp_id: str, run_dir: Path, keep: str | None = None) -> list[str]:
+        """Runs of this directory still marked RUNNING belong to processes that died: mark them FAILED.
+        (The run directory is locked by the caller, so no live process owns them.)"""
+        quoted = str(run_dir).replace("'", "\\'")
+        runs = self._retry(self.client.search_runs, [exp_id],
+                           filter_string=f"tags.run_dir = '{quoted}' and attributes.status = 'RUNNING'")
+        orphans = [r.info.run_id for r in runs if r.info.run_id != keep]
+        for rid in orphans:
+            self._retry(self.client.set_terminated, rid, status="FAILED")
+            self._retry(self.client.set_tag, rid, "swarmlab.orphaned", "the process died; the directory was reused")
+        return orphans
+
+    def log_epoch(self, epoch: int, record: dict) -> None:
         from mlflow.entities import Metric
 
+        if epoch <= self.last_step:  # re-run after a resume: the store already holds this step
+            return
         ts = int(time.time() * 1000)
         metrics = [Metric(k, float(v), ts, epoch) for k, v in record.items()
-                   if k not in ("epoch", "fitness") and isinstance(v, (int, float))]
-        self.client.log_batch(self.run_id, metrics=metrics)
+                   if k not in ("epoch", "fitness") and isinstance(v, (int, float)) and not isinstance(v, bool)]
+        self._retry(self.client.log_batch, self.run_id, metrics=metrics)
+        self.last_step = epoch
 
     def finish(self, status: str, run_dir: Path) -> None:
         if self.run_id is None:
             return
         run_dir = Path(run_dir)
-        for rel in ARTIFACTS:
-            p = run_dir / rel
-            if p.is_file():
-                self.client.log_artifact(self.run_id, str(p), artifact_path=str(Path(rel).parent) if "/" in rel else None)
-        figures = run_dir / "figures"
-        if figures.is_dir():
-            self.client.log_artifacts(self.run_id, str(figures), artifact_path="figures")
-        self.client.set_terminated(self.run_id, status=status)
+        try:
+            for rel in ARTIFACTS:
+                p = run_dir / rel
+                if p.is_file():
+                    self._retry(self.client.log_artifact, self.run_id, str(p),
+                                artifact_path=str(Path(rel).parent) if "/" in rel else None)
+            figures = run_dir / "figures"
+            if figures.is_dir():
+                self._retry(self.client.log_artifacts, self.run_id, str(figures), artifact_path="figures")
+        finally:  # the status is what matters most: set it even when an artifact could not be copied
+            self._retry(self.client.set_terminated, self.run_id, status=status)
 
 
 class SweepCallback(Callback):
@@ -195,12 +295,12 @@ class SweepCallback(Callback):
         self.client = client_for(cfg)
         exp_id = experiment_id(self.client, cfg)
         overrides = " ".join(config.hydra.overrides.task) if "hydra" in config else ""
-        run = self.client.create_run(exp_id, run_name=f"sweep {overrides}"[:250],
-                                     tags={"sweep": "parent", "overrides": overrides[:5000]})
+        run = retry(self.client.create_run, exp_id, run_name=f"sweep {overrides}"[:250],
+                    tags={"sweep": "parent", "overrides": overrides[:5000]}, seconds=cfg.lock_seconds)
         self.parent_id = run.info.run_id
         os.environ[PARENT_ENV] = self.parent_id
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         if self.parent_id is not None:
-            self.client.set_terminated(self.parent_id, status="FINISHED")
+            retry(self.client.set_terminated, self.parent_id, status="FINISHED")
             os.environ.pop(PARENT_ENV, None)

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from swarmlab.contracts import World
-from swarmlab.errors import ConfigError, check
+from swarmlab.errors import ConfigError, check, check_finite, is_number
 from swarmlab.registry import worlds
 
 
@@ -34,13 +34,18 @@ class WorldConfig:
     spawn_max_tries: int = 10000
 
     def __post_init__(self) -> None:
-        check(self.n_agents >= 1, "world.n_agents", "a positive integer", self.n_agents)
-        check(self.arena_size > 0, "world.arena_size", "a positive length in m", self.arena_size)
-        check(self.agent_radius >= 0, "world.agent_radius", "a non-negative length in m", self.agent_radius)
+        # circliness and every interaction need a swarm: one agent has nothing to sense or circle
+        check(self.n_agents >= 2, "world.n_agents", "an integer >= 2 (a swarm)", self.n_agents)
+        check_finite("world.arena_size", self.arena_size, "a positive finite length in m", 0, low_open=True)
+        check_finite("world.agent_radius", self.agent_radius, "a non-negative finite length in m", 0)
+        check(self.agent_radius < self.arena_size, "world.agent_radius",
+              f"less than world.arena_size = {self.arena_size} m", self.agent_radius)
         check(self.ticks >= 1, "world.ticks", "a positive integer", self.ticks)
         check(len(self.spawn_seeds) >= 1, "world.spawn_seeds", "at least one seed", list(self.spawn_seeds))
-        check(all(s >= 0 for s in self.spawn_seeds), "world.spawn_seeds", "non-negative integers", list(self.spawn_seeds))
+        check(all(is_number(s) and s == int(s) and 0 <= s < 2**63 for s in self.spawn_seeds), "world.spawn_seeds",
+              "integers in [0, 2**63)", list(self.spawn_seeds))
         check(self.collision_passes >= 0, "world.collision_passes", "a non-negative integer", self.collision_passes)
+        check(self.spawn_max_tries >= 1, "world.spawn_max_tries", "a positive integer", self.spawn_max_tries)
 
 
 @worlds.register("plane", WorldConfig)

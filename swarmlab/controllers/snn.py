@@ -33,7 +33,7 @@ class SNNConfig:
     x86_wrap: bool = False  # emulate Caspian C++'s mod-32 leak shift on long idle gaps
 
     def __post_init__(self) -> None:
-        check(self.pre >= 0, "controller.pre", "a non-negative number of cycles", self.pre)
+        check(0 <= self.pre <= 10**6, "controller.pre", "a number of cycles in [0, 1000000]", self.pre)
 
 
 @controllers.register("snn", SNNConfig)

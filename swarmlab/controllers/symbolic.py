@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from swarmlab.contracts import Controller
-from swarmlab.errors import ConfigError, check
+from swarmlab.errors import ConfigError, check_finite
 from swarmlab.registry import controllers
 
 GENES = ("v_a", "w_a", "v_b", "w_b")
@@ -28,7 +28,7 @@ class SymbolicConfig:
     rounding: float = 0.05  # grid step in normalised units; 0 turns rounding off
 
     def __post_init__(self) -> None:
-        check(0 <= self.rounding <= 1, "controller.rounding", "a grid step in [0, 1] (0 = off)", self.rounding)
+        check_finite("controller.rounding", self.rounding, "a grid step in [0, 1] (0 = off)", 0, 1)
 
 
 @controllers.register("symbolic", SymbolicConfig)

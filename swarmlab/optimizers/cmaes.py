@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.contracts import Optimizer
-from swarmlab.errors import check
+from swarmlab.errors import check, check_finite
 from swarmlab.registry import optimizers
 
 
@@ -27,9 +27,14 @@ class CMAESConfig:
     log_files: bool = True  # pycma's outcmaes/ logs, kept in the run's output directory
 
     def __post_init__(self) -> None:
-        check(self.sigma0 > 0, "optimizer.sigma0", "a positive step size", self.sigma0)
-        check(self.popsize >= 2, "optimizer.popsize", "an integer >= 2", self.popsize)
+        check_finite("optimizer.lower", self.lower, "a finite bound", None)
+        check_finite("optimizer.upper", self.upper, "a finite bound", None)
         check(self.lower < self.upper, "optimizer.lower", f"less than optimizer.upper = {self.upper}", self.lower)
+        check_finite("optimizer.x0", self.x0, f"an initial mean in [optimizer.lower, optimizer.upper] = "
+                     f"[{self.lower}, {self.upper}]", self.lower, self.upper)
+        check_finite("optimizer.sigma0", self.sigma0, f"a positive finite step size, at most optimizer.upper - "
+                     f"optimizer.lower = {self.upper - self.lower}", 0, self.upper - self.lower, low_open=True)
+        check(self.popsize >= 2, "optimizer.popsize", "an integer >= 2", self.popsize)
 
 
 def pycma_seed(seed: int) -> int:
@@ -46,12 +51,12 @@ class CMAES(Optimizer):
 
         self.cfg = cfg
         self.n_genes = controller.n_genes
-        prefix = str(Path(output_dir) / "outcmaes" / "") if (output_dir and cfg.log_files) else None
+        prefix = str(Path(output_dir) / "outcmaes") + "/" if (output_dir and cfg.log_files) else None
         opts = {
             "bounds": [cfg.lower, cfg.upper],
             "popsize": cfg.popsize,
             "seed": pycma_seed(seed),
-            "verbose": -9,
+            "verbose": -3 if prefix else -9,  # -3: no printing, but the log files are written
             "maxiter": np.inf,  # the experiment loop owns the epoch budget
         }
         if prefix:
