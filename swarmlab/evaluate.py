@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.errors import ConfigError
+from swarmlab.paths import genome_path as genome_path_of
+from swarmlab.validate import check_genome_data
 
 USAGE = "usage: python -m swarmlab.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
 OWN_KEYS = ("genome", "seeds", "first_seed", "output")
@@ -90,6 +92,7 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
     cfg = compose_config(genome_path, data, overrides)
     configs = assembly.component_configs(cfg)
     episode = assembly.build_episode(configs)
+    check_genome_data(configs["controller"].name, data, str(genome_path))  # declared ranges, before any clipping
     genome = episode.controller.genome_from_json(data, source=str(genome_path))
     evaluator = registry.evaluators.build(configs["evaluator"])
     t0 = time.perf_counter()
@@ -119,7 +122,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     try:
         own, overrides = parse(argv)
-        genome_path = Path(own["genome"])
+        genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
         seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
         out = Path(own.get("output") or genome_path.with_name(f"evaluation_{own['seeds']}.json"))
         report = evaluate(genome_path, seeds, overrides)

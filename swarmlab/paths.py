@@ -10,3 +10,23 @@ def conf_dir() -> Path:
         if (candidate / "config.yaml").is_file():
             return candidate
     raise FileNotFoundError(f"swarmlab config tree not found (looked in {here.parent / 'conf'} and {here / 'conf'})")
+
+
+def data_dir() -> Path:
+    """Data shipped with the package: the authors' networks (`networks/`) and the paper's settings."""
+    return Path(__file__).resolve().parent / "data"
+
+
+def shipped_networks() -> dict[str, Path]:
+    """Networks that ship with swarmlab, by short name (`authors_mill_7node`, `authors_mill_52node`)."""
+    return {p.stem: p for p in sorted((data_dir() / "networks").glob("*.json"))}
+
+
+def genome_path(value: str) -> Path:
+    """A genome argument: a file path, or the short name of a shipped network."""
+    path = Path(value)
+    if not path.exists() and "/" not in value and path.suffix in ("", ".json"):
+        shipped = shipped_networks().get(path.stem)
+        if shipped is not None:
+            return shipped
+    return path

@@ -8,11 +8,12 @@
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from swarmlab import rundir
 
 
 def _pyplot():
@@ -25,8 +26,7 @@ def _pyplot():
 
 
 def read_history(run_dir: Path) -> list[dict]:
-    path = Path(run_dir) / "history.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return rundir.read_history(Path(run_dir) / "history.jsonl")  # validated: corrupt input fails in one line
 
 
 def plot_fitness(history: list[dict], out: Path) -> Path:

@@ -168,3 +168,44 @@ def resume_command(run_dir: Path) -> str:
             overrides = []
     overrides = [o for o in overrides if not o.startswith(("hydra.run.dir=", "resume="))]
     return shlex.join(["python", "-m", "swarmlab", *overrides, f"hydra.run.dir={run_dir}"])
+
+
+HISTORY_KEYS = ("epoch", "best", "mean", "best_so_far")
+
+
+def read_history(path: Path) -> list[dict]:
+    """Every record of a history.jsonl; a one-line ConfigError naming the file and line when one is not
+    a whole epoch record (plots and reports read histories only through this)."""
+    import math
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: not found (not a run directory)")
+    try:
+        text = path.read_bytes().decode()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read as text ({type(exc).__name__})") from None
+    records = []
+    for k, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"{path}: line {k} is not a JSON record ({exc.msg})") from None
+        if not isinstance(rec, dict):
+            raise ConfigError(f"{path}: line {k}: expected a JSON object, got {type(rec).__name__}")
+        for key in HISTORY_KEYS:
+            v = rec.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{path}: line {k}: '{key}' must be a finite number, got {v!r}")
+        fit = rec.get("fitness", [])
+        if not isinstance(fit, list) or not all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in fit):
+            raise ConfigError(f"{path}: line {k}: 'fitness' must be a list of numbers")
+        records.append(rec)
+    if not records:
+        raise ConfigError(f"{path}: holds no epoch records")
+    sized = ["best_neurons" in r and "best_synapses" in r for r in records]
+    if any(sized) and not all(sized):
+        raise ConfigError(f"{path}: line {sized.index(False) + 1}: 'best_neurons' / 'best_synapses' missing")
+    return records

@@ -332,3 +332,77 @@ def preflight(cfg: DictConfig) -> None:
     check_resume(cfg)
     check_run_dir(cfg)
 
+
+
+# ---------------------------------------------------------------------------------------------- genome files
+def check_genome_data(controller: str, data: Any, source: str) -> None:
+    """A genome file against its controller's declared ranges, before anything is clipped or run:
+    symbolic genes are numbers in [0, 1] (no NaN, no booleans); a network's values lie within
+    both the ranges its own file declares (Properties) and the processor the controller runs."""
+    if controller == "symbolic":
+        genes = data.get("genome") if isinstance(data, dict) else None
+        if not isinstance(genes, list):
+            raise ConfigError(f"{source}: expected key 'genome' with a list of numbers in [0, 1]")
+        for i, g in enumerate(genes):
+            if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and 0 <= g <= 1):
+                raise ConfigError(f"{source}: genome[{i}]: expected a number in [0, 1], got {g!r}")
+    elif controller == "snn" and isinstance(data, dict) and "Nodes" in data:
+        check_network_data(data, source)
+
+
+def check_network_data(data: dict, source: str) -> None:
+    from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams
+
+    proc = CASPIAN_PAPER_PARAMS
+    ranges = {"node": proc.node_ranges(), "edge": proc.edge_ranges()}
+    assoc = data.get("Associated_Data")
+    declared_proc = assoc.get("processor") if isinstance(assoc, dict) else None
+    if isinstance(declared_proc, dict):
+        try:
+            declared = CaspianParams.from_dict(declared_proc)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{source}: Associated_Data.processor: {exc}") from None
+        for kind, got in (("node", declared.node_ranges()), ("edge", declared.edge_ranges())):
+            for name, (lo, hi) in got.items():
+                plo, phi = ranges[kind][name]
+                if lo < plo or hi > phi:
+                    raise ConfigError(f"{source}: Associated_Data.processor declares {kind} {name} range [{lo}, {hi}]; "
+                                      f"the Caspian processor supports [{plo}, {phi}]")
+    props = data.get("Properties")
+    if not isinstance(props, dict):
+        return  # the network loader names the malformed part
+    for kind, key, items_key in (("node", "node_properties", "Nodes"), ("edge", "edge_properties", "Edges")):
+        plist = props.get(key)
+        if not isinstance(plist, list):
+            return
+        index = {}
+        for p in plist:
+            if not isinstance(p, dict) or p.get("name") not in ranges[kind]:
+                continue
+            name = p["name"]
+            lo, hi = p.get("min_value"), p.get("max_value")
+            plo, phi = ranges[kind][name]
+            for what, v in (("min_value", lo), ("max_value", hi)):
+                if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                    raise ConfigError(f"{source}: Properties.{key} {name} {what}: expected a finite number, got {v!r}")
+            if lo > hi or lo < plo or hi > phi:
+                raise ConfigError(f"{source}: Properties.{key} {name} range [{lo:g}, {hi:g}] lies outside the "
+                                  f"processor's range [{plo}, {phi}]")
+            if isinstance(p.get("index"), int):
+                index[p["index"]] = (name, lo, hi)
+        items = data.get(items_key)
+        if not isinstance(items, list):
+            return
+        for item in items:
+            vals = item.get("values") if isinstance(item, dict) else None
+            if not isinstance(vals, list):
+                continue
+            label = f"node {item.get('id')}" if kind == "node" else f"edge {item.get('from')}->{item.get('to')}"
+            for i, v in enumerate(vals):
+                if i not in index:
+                    continue
+                name, lo, hi = index[i]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f"{source}: {label} {name}: expected a finite number, got {v!r}")
+                if not lo <= v <= hi:
+                    raise ConfigError(f"{source}: {label} {name} {v:g} outside the declared range [{lo:g}, {hi:g}]")

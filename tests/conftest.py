@@ -5,14 +5,17 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data"
+# everything the suite reads ships in the repository: the package's data (the authors' networks,
+# the paper's settings) and the tests' own data (outputs of the real Caspian simulator)
+DATA = ROOT / "swarmlab" / "data"
+TEST_DATA = ROOT / "tests" / "data"
 
 
 @pytest.fixture
 def shared_data():
-    if not SHARED.is_dir():
-        pytest.skip(f"reference data not found at {SHARED}")
-    return SHARED
+    """The data the package ships: networks/, caspian_paper_params.json, eons_paper_params.json."""
+    assert (DATA / "networks").is_dir(), f"package data missing at {DATA}"
+    return DATA
 
 
 def run_cli(args, cwd, module="swarmlab", timeout=300, env=None):

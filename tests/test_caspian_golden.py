@@ -1,4 +1,4 @@
-"""The processor against outputs of the real Caspian C++ simulator (shared/data/golden)."""
+"""The processor against outputs of the real Caspian C++ simulator (tests/data/golden)."""
 
 from __future__ import annotations
 
@@ -13,13 +13,12 @@ from swarmlab.snn.inspect import trace
 from swarmlab.snn.network import Network
 from swarmlab.snn.processor import Processor, compile_networks, new_state, run_ticks
 
-DATA = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data").resolve()
-GOLDEN = DATA / "golden" / "caspian_authors_networks.json"
-pytestmark = pytest.mark.skipif(not GOLDEN.exists(), reason=f"shared golden data not found at {GOLDEN}")
+DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data"  # network_file paths are relative to it
+GOLDEN = Path(__file__).resolve().parent / "data" / "golden" / "caspian_authors_networks.json"
 
 
 def _golden() -> dict:
-    return json.loads(GOLDEN.read_text()) if GOLDEN.exists() else {"cases": [], "unit_checks_text": []}
+    return json.loads(GOLDEN.read_text())
 
 
 G = _golden()

@@ -16,9 +16,9 @@ from swarmlab.snn.network import (
     NetworkFormatError,
 )
 
-DATA = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data").resolve()
-AUTHORS = sorted((DATA / "networks").glob("*.json")) if (DATA / "networks").is_dir() else []
-needs_data = pytest.mark.skipif(not AUTHORS, reason=f"authors' networks not found under {DATA / 'networks'}")
+DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data"  # shipped with the package
+AUTHORS = sorted((DATA / "networks").glob("*.json"))
+assert len(AUTHORS) == 2, f"the authors' networks are missing under {DATA / 'networks'}"
 
 
 def _norm(d: dict) -> dict:
@@ -33,7 +33,6 @@ def _norm(d: dict) -> dict:
 
 
 # ---------------------------------------------------------------- the authors' files
-@needs_data
 @pytest.mark.parametrize("path", AUTHORS, ids=lambda p: p.name)
 def test_load_and_round_trip(path, tmp_path):
     raw = json.loads(path.read_text())
@@ -49,7 +48,6 @@ def test_load_and_round_trip(path, tmp_path):
     assert Network.load(out).to_dict() == net.to_dict()
 
 
-@needs_data
 def test_values_are_mapped_through_property_index():
     """The JSON lists node properties sorted by name (Delay, Leak, Threshold) but values by index."""
     net = Network.load(DATA / "networks" / "authors_mill_7node.json")
@@ -60,8 +58,7 @@ def test_values_are_mapped_through_property_index():
     assert net.next_id == 14
 
 
-@needs_data
-def test_paper_params_match_the_shared_file():
+def test_paper_params_match_the_shipped_file():
     d = json.loads((DATA / "caspian_paper_params.json").read_text())
     assert CaspianParams.from_dict(d) == CASPIAN_PAPER_PARAMS
     assert CASPIAN_PAPER_PARAMS.to_dict() == d

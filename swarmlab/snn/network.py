@@ -17,7 +17,6 @@ import copy as _copy
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -319,18 +318,10 @@ class Network:
         }
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write JSON atomically: a reader never sees a half-written file."""
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(self.to_dict(), f, indent=2, sort_keys=True)
-                f.write("\n")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        """Write JSON atomically (a reader never sees a half-written file), with the usual permissions."""
+        from swarmlab.files import atomic_write_text
+
+        atomic_write_text(Path(path), json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n")
 
     # ------------------------------------------------------------------ building
     @classmethod
