@@ -1,7 +1,6 @@
 """`python -m swarmlab [group=option ...] [key=value ...]` -- run one experiment (or a sweep with -m)."""
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -69,24 +68,10 @@ def one_line(exc: Exception) -> str:
 
 def check_writable(key: str, directory: Path) -> None:
     """The run's output directory must be creatable: fail before Hydra writes anything.
-    Directories made by the probe are removed again."""
-    directory = directory.absolute()
-    made = []
-    probe = directory
-    while not probe.exists():
-        made.append(probe)
-        probe = probe.parent
-    try:
-        for d in reversed(made):
-            d.mkdir()
-        if not os.access(directory, os.W_OK | os.X_OK) or not directory.is_dir():
-            raise OSError("not writable")
-    except OSError as exc:
-        raise ConfigError(f"{key}: cannot create output directory {directory} ({exc.strerror or exc})") from None
-    finally:
-        for d in made:
-            if d.is_dir():
-                d.rmdir()
+    Nothing is created (probe directories made and removed again race with parallel runs)."""
+    from swarmlab.validate import check_creatable
+
+    check_creatable(key, directory, "output directory")
 
 
 def precompose(argv: list[str]) -> None:

@@ -234,7 +234,7 @@ def check_creatable(field: str, directory: Path, what: str) -> None:
     base = _first_existing(directory)
     if not base.is_dir():
         raise ConfigError(f"{field}: {what} {directory} lies under {base}, which is a file, not a directory")
-    if not os.access(base, os.W_OK | os.X_OK) and base != directory:
+    if not os.access(base, os.W_OK | os.X_OK):
         raise ConfigError(f"{field}: cannot create {what} {directory} ({base} is not writable)")
 
 
