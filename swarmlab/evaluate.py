@@ -51,9 +51,12 @@ def load_genome_file(path: Path) -> dict:
     if not path.is_file():
         raise ConfigError(f"genome={path}: file not found")
     try:
-        return json.loads(path.read_text())
+        data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"genome={path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"genome={path}: expected a JSON object (a genome or a TENNlab network)")
+    return data
 
 
 def compose_config(genome_path: Path, data: dict, overrides: list[str]):

@@ -93,9 +93,9 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int) -> Path:
 
 def write_figures(run_dir: Path, episode=None, genome=None, spawn_seed: int = 0) -> list[Path]:
     run_dir = Path(run_dir)
+    history = read_history(run_dir)  # first: a corrupt history leaves nothing behind
     figures = run_dir / "figures"
     figures.mkdir(exist_ok=True)
-    history = read_history(run_dir)
     made = [plot_fitness(history, figures / "fitness.png")]
     made.append(plot_network_size(history, figures / "network_size.png"))
     if episode is not None and genome is not None:

@@ -141,8 +141,12 @@ def client_for(cfg: MlflowConfig):
             raise ConfigError(f"logger.tracking_uri: the MLflow store {db} is not writable")
     from mlflow.tracking import MlflowClient
 
+    import logging
+
     from swarmlab.validate import check_store
 
+    for name in ("mlflow.store.db.utils", "alembic"):  # store creation is not news: keep stderr for errors
+        logging.getLogger(name).setLevel(logging.WARNING)
     check_store(cfg)  # the quick checks first: a bad URI or file fails in one line, at once
     try:
         with store_lock(uri, cfg.lock_seconds):  # store creation and migration: one process at a time

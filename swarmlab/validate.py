@@ -35,6 +35,7 @@ MAX_EPOCH_SECONDS = 24 * 3600.0
 # rough cost of the compiled episode: seconds per agent pair per tick, per agent-cycle of a spiking network
 PAIR_TICK_SECONDS = 1.5e-8
 NEURON_CYCLE_SECONDS = 2e-9
+REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
 SQLITE_HEADER = b"SQLite format 3\x00"
 STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
 
@@ -65,6 +66,9 @@ def check_keys(cfg: DictConfig) -> None:
     for group in registry.GROUPS:
         node = cfg.get(group)
         if node is None:
+            if group in REQUIRED_GROUPS:
+                raise ConfigError(f"{group}: a run needs a {group}; pick one with {group}=NAME "
+                                  f"(available: {', '.join(registry.REGISTRIES[group].names())})")
             continue
         if not isinstance(node, DictConfig):
             raise ConfigError(f"{group}: expected a {group} option (group={group}_name), got {node!r}")
@@ -274,8 +278,16 @@ def check_store(logger: Any) -> None:
     if base in ("http", "https"):
         from urllib.parse import urlparse
 
-        if not urlparse(uri).hostname:
+        url = urlparse(uri)
+        if not url.hostname:
             raise ConfigError(f"{field}: {uri!r}: expected http(s)://HOST[:PORT]")
+        import socket
+
+        try:  # a server that does not accept connections fails now, in seconds, not at the first write
+            port = url.port or (443 if base == "https" else 80)
+            socket.create_connection((url.hostname, port), timeout=min(float(logger.timeout_seconds), 10.0)).close()
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"{field}: the MLflow server {uri} does not answer ({getattr(exc, 'strerror', None) or exc})") from None
     art = _artifact_location(logger, uri)
     if art and art.startswith("file:"):
         from urllib.parse import unquote, urlparse
@@ -290,27 +302,27 @@ def check_resume(cfg: DictConfig) -> None:
         return
     from swarmlab import rundir
 
-    rundir.read_checkpoint(rundir.checkpoint_path(resume))
+    ckpt = rundir.checkpoint_path(resume)
+    if ckpt.parent.is_dir():
+        rundir.check_reusable(ckpt.parent, "resume")  # a finished run is not continued
+    rundir.read_checkpoint(ckpt)
 
 
 def check_run_dir(cfg: DictConfig) -> None:
     """A plain run whose directory is known now (hydra.run.dir) must not land in a finished run."""
-    if cfg.get("resume") is not None or "hydra" not in cfg:
+    if "hydra" not in cfg:
         return
     try:
-        from hydra.core.hydra_config import HydraConfig
-
         mode = str(cfg.hydra.mode) if cfg.hydra.get("mode") is not None else "RUN"
-        if "MULTIRUN" in mode:
-            return
-        if not HydraConfig.initialized():
-            HydraConfig.instance().set_config(cfg)
-        directory = Path(str(cfg.hydra.run.dir))
+        key = "hydra.sweep.dir" if "MULTIRUN" in mode else "hydra.run.dir"
+        directory = Path(str(cfg.hydra.sweep.dir if "MULTIRUN" in mode else cfg.hydra.run.dir))
     except Exception:
         return  # an unresolvable directory (interpolations of the runtime): checked by the run itself
-    from swarmlab import rundir
+    check_creatable(key, directory, "output directory")
+    if key == "hydra.run.dir" and cfg.get("resume") is None:
+        from swarmlab import rundir
 
-    rundir.check_reusable(directory)
+        rundir.check_reusable(directory)
 
 
 # ---------------------------------------------------------------------------------------------- entry
