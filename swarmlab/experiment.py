@@ -21,6 +21,7 @@ import contextlib
 import json
 import os
 import pickle
+import shutil
 import signal
 import sys
 import threading
@@ -281,9 +282,16 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
         if s == "abandoned":
             rundir.set_aside(run_dir)
-        exp = Experiment(cfg, run_dir)
-        if state is not None:
-            exp.restore(ckpt, state)
+        before = set(os.listdir(run_dir))
+        try:
+            exp = Experiment(cfg, run_dir)
+            if state is not None:
+                exp.restore(ckpt, state)
+        except ConfigError:  # refused: take back what building made (pycma's log folder), keep the rest
+            for name in set(os.listdir(run_dir)) - before:
+                path = run_dir / name
+                shutil.rmtree(path) if path.is_dir() else path.unlink()
+            raise
         try:
             return exp.run()
         except KeyboardInterrupt:

@@ -64,8 +64,10 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, pipeline):
     exp = client.get_experiment_by_name("swarmlab")
     runs = client.search_runs(exp.experiment_id, filter_string=f"tags.run_dir = '{killed}'")
     assert len(runs) == 1 and runs[0].info.status == "FINISHED"
-    steps = {m.step for m in client.get_metric_history(runs[0].info.run_id, "best")}
-    assert steps == set(range(1, a["epochs"] + 1))
+    # exactly one point per epoch: the epochs re-run after the checkpoint are not logged again
+    for key in ("best", "mean", "best_so_far"):
+        steps = sorted(m.step for m in client.get_metric_history(runs[0].info.run_id, key))
+        assert steps == list(range(1, a["epochs"] + 1)), key
 
 
 def test_corrupt_checkpoint_one_line_and_untouched(tmp_path):
@@ -78,4 +80,4 @@ def test_corrupt_checkpoint_one_line_and_untouched(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "checkpoint" in lines[0], r.stderr
     assert {p.name: p.read_bytes() for p in run.iterdir() if p.name in before} == before
-    assert not (run / "summary.json").exists()
+    assert not (run / "summary.json").exists() and not (run / "outcmaes").exists()

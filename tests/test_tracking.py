@@ -86,27 +86,4 @@ def test_unwritable_store_one_line(tmp_path):
     assert blocker.read_text().startswith("a file")
 
 
-def test_ctrl_c_marks_run_killed_and_keeps_checkpoint(tmp_path):
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    run = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "swarmlab", "world.spawn_seeds=[0,1,2,3,4,5]", "epochs=200",
-                             "optimizer.sigma0=0.3", "checkpoint_every=1", "progress=false", f"hydra.run.dir={run}"],
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 300
-    while time.time() < deadline and proc.poll() is None:
-        h = run / "history.jsonl"
-        if (run / "checkpoint.pkl").exists() and h.exists() and len(h.read_text().splitlines()) >= 3:
-            proc.send_signal(signal.SIGINT)
-            break
-        time.sleep(0.01)
-    proc.wait(timeout=120)
-    assert proc.returncode != 0
-    assert (run / "checkpoint.pkl").is_file() and (run / "history.jsonl").is_file()
-    assert not (run / "summary.json").exists()
-    c = client(tmp_path)
-    (r,) = c.search_runs(c.get_experiment_by_name("swarmlab").experiment_id)
-    assert r.info.status == "KILLED"
+# Ctrl-C / SIGTERM: tests/test_rerun.py::test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resumes
