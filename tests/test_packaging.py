@@ -23,3 +23,9 @@ def test_wheel_ships_the_config_tree(tmp_path):
     r = subprocess.run([sys.executable, "-m", "swarmlab", "experiment=paper_snn", "--cfg", "job"], cwd=tmp_path,
                        capture_output=True, text=True, env=env)
     assert r.returncode == 0 and "name: eons" in r.stdout, r.stderr
+    # the authors' networks ship inside the wheel and run by their short name
+    assert (site / "swarmlab" / "data" / "networks" / "authors_mill_7node.json").is_file()
+    assert (site / "swarmlab" / "data" / "eons_paper_params.json").is_file()
+    r = subprocess.run([sys.executable, "-c", "from swarmlab.paths import genome_path as g; print(g('authors_mill_52node'))"],
+                       cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and r.stdout.strip() == str(site / "swarmlab" / "data" / "networks" / "authors_mill_52node.json")

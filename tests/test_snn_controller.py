@@ -68,9 +68,9 @@ def test_population_of_networks_in_one_batch(seven, shared_data):
     assert np.array_equal(both.series[0], both.series[2])
 
 
-def test_evaluate_replays_a_tennlab_network(tmp_path, shared_data):
-    out = tmp_path / "ev.json"
-    r = run_cli([f"genome={shared_data / 'networks' / 'authors_mill_7node.json'}", "seeds=3", "controller.pre=5",
+def test_evaluate_replays_a_tennlab_network(tmp_path):
+    out = tmp_path / "ev.json"  # the authors' network, by its short name (it ships with the package)
+    r = run_cli(["genome=authors_mill_7node", "seeds=3", "controller.pre=5",
                  f"output={out}"], cwd=tmp_path, module="swarmlab.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
