@@ -34,7 +34,8 @@ class SwarmlabConfig:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
-        check(self.resume is None or (isinstance(self.resume, str) and self.resume.strip() != ""), "resume",
+        check(self.resume is None or (isinstance(self.resume, (str, int)) and not isinstance(self.resume, bool)
+                                      and str(self.resume).strip() != ""), "resume",
               "the path of a run directory or checkpoint file", self.resume)
 
 

@@ -51,7 +51,7 @@ def test_same_seed_same_run(tmp_path):
 
 @pytest.mark.parametrize("args,needle", [
     (["controller=nope"], "controller=nope: unknown controller; available:"),
-    (["world.n_agents=-4"], "world.n_agents: expected a positive integer"),
+    (["world.n_agents=-4"], "world.n_agents: expected an integer >= 2"),
     (["sensor.fov=7"], "sensor.fov: expected an angle in (0, 2 pi]"),
     (["sensor.fov=0"], "sensor.fov"),
     (["sensor.fovv=1"], "sensor.fovv"),
