@@ -37,6 +37,7 @@ from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
 
+
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
         "epoch": epoch,

@@ -69,7 +69,7 @@ class LineLog:
         except OSError:
             pass
 
-    def __enter__(self) -> "LineLog":
+    def __enter__(self) -> LineLog:
         return self
 
     def __exit__(self, *exc) -> None:

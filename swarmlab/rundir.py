@@ -141,7 +141,7 @@ class DirLock:
         self.path = Path(run_dir) / LOCK
         self.lock = FileLock(str(self.path))
 
-    def __enter__(self) -> "DirLock":
+    def __enter__(self) -> DirLock:
         from filelock import Timeout
 
         try:
