@@ -7,7 +7,6 @@ validated. Bad input in any job ends in one line naming that job's overrides, ex
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -60,24 +59,10 @@ def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:
 
 def check_writable(key: str, directory: Path) -> None:
     """The run's output directory must be creatable: fail before Hydra writes anything.
-    Directories made by the probe are removed again."""
-    directory = directory.absolute()
-    made = []
-    probe = directory
-    while not probe.exists():
-        made.append(probe)
-        probe = probe.parent
-    try:
-        for d in reversed(made):
-            d.mkdir()
-        if not os.access(directory, os.W_OK | os.X_OK) or not directory.is_dir():
-            raise OSError("not writable")
-    except OSError as exc:
-        raise ConfigError(f"{key}: cannot create output directory {directory} ({exc.strerror or exc})") from None
-    finally:
-        for d in made:
-            if d.is_dir():
-                d.rmdir()
+    Nothing is created (probe directories made and removed again race with parallel runs)."""
+    from swarmlab.validate import check_creatable
+
+    check_creatable(key, directory, "output directory")
 
 
 def _choices_error(group: str, value: str, loader) -> ConfigError | None:
@@ -157,11 +142,23 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
 
 def validate_job(cfg) -> None:
     """Everything about one job's composed config that can be checked without compute."""
-    from swarmlab import assembly
+    from swarmlab import assembly, validate
 
-    configs = assembly.component_configs(cfg)
-    assembly.check_compatible(configs)
-    assembly.check_episode(configs)
+    validate.preflight(cfg)
+    assembly.check_episode(assembly.component_configs(cfg))
+
+
+def check_choices(argv: list[str]) -> None:
+    """Unknown group options in a command line, in one line, before composing anything."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from swarmlab.paths import conf_dir
+
+    overrides, _, _ = split_argv(argv)
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        loader = GlobalHydra.instance().config_loader()
+        check_group_choices(parse(overrides, loader), loader)
 
 
 def precompose(argv: list[str]) -> None:

@@ -36,6 +36,9 @@ class SwarmlabConfig:
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
+        check(self.resume is None or (isinstance(self.resume, (str, int)) and not isinstance(self.resume, bool)
+                                      and str(self.resume).strip() != ""), "resume",
+              "the path of a run directory or checkpoint file", self.resume)
 
 
 ConfigStore.instance().store(name="swarmlab_schema", node=SwarmlabConfig)

@@ -8,11 +8,12 @@
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from swarmlab import rundir
 
 
 def _pyplot():
@@ -25,8 +26,7 @@ def _pyplot():
 
 
 def read_history(run_dir: Path) -> list[dict]:
-    path = Path(run_dir) / "history.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return rundir.read_history(Path(run_dir) / "history.jsonl")  # validated: corrupt input fails in one line
 
 
 def plot_fitness(history: list[dict], out: Path) -> Path:
@@ -93,9 +93,9 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int) -> Path:
 
 def write_figures(run_dir: Path, episode=None, genome=None, spawn_seed: int = 0) -> list[Path]:
     run_dir = Path(run_dir)
+    history = read_history(run_dir)  # first: a corrupt history leaves nothing behind
     figures = run_dir / "figures"
     figures.mkdir(exist_ok=True)
-    history = read_history(run_dir)
     made = [plot_fitness(history, figures / "fitness.png")]
     made.append(plot_network_size(history, figures / "network_size.png"))
     if episode is not None and genome is not None:
