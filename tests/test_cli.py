@@ -99,6 +99,7 @@ def test_resume_alone_replays_the_runs_own_overrides(tmp_path):
     a.mkdir(), b.mkdir()
     assert run_cli([*args, "epochs=3"], cwd=a).returncode == 0
     run = _run_dir(a)
+    (run / "summary.json").unlink()  # as if stopped after its epoch-3 checkpoint, before finishing
     r = run_cli([f"resume={run}", "epochs=5"], cwd=a)
     assert r.returncode == 0, r.stderr
     assert _run_dir(a) == run  # no second run directory
