@@ -18,6 +18,9 @@ class SwarmlabConfig:
     figures: bool = True  # write figures/ at the end of the run
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
     resume: Any = None  # path of a checkpoint / run directory to continue from
+    eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
+    animate: bool = False  # render the best controller to animation.mp4 at the end
+    verbose: bool = False  # let third-party INFO lines through to the terminal
     world: Any = MISSING
     dynamics: Any = MISSING
     sensor: Any = MISSING
@@ -33,6 +36,7 @@ class SwarmlabConfig:
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
+        check(self.eval_seeds >= 0, "eval_seeds", "a non-negative integer (0: off)", self.eval_seeds)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
 
 

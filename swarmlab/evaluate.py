@@ -7,8 +7,14 @@ settings it was trained with) or a TENNlab network JSON (scored with controller=
 the default settings). Further `key=value` overrides apply on top, e.g.
 `controller.pre=5` or `world.n_agents=20`. Spawn seeds are first_seed .. first_seed+seeds-1
 (the default first_seed = 1 keeps the training spawn 0 out). Writes
-{"seeds": [...], "circliness": [...], "mean": ..., "median": ...} to `output`
-(default: next to the genome, `evaluation_<seeds>.json`).
+{"seeds": [...], "scores": [...], "mean": ..., "median": ..., "std": ...} to `output`.
+
+Default output name: `evaluation_<genome>_<seeds>[_from<first_seed>][_<hash of the
+overrides>].json`, so evaluating `best_network.json` beside `best_genome.json`, or with
+other settings, never overwrites another evaluation. It goes next to the genome when the
+genome sits in a run directory, else under `outputs/evaluations/` (a data folder is
+never written into). A genome of a run tracked in MLflow also logs the statistics to that
+run, as `eval_<name>_mean`, `_std`, `_median`, `_min`, `_max`, with the file as an artifact.
 """
 from __future__ import annotations
 
@@ -113,6 +119,91 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
     }
 
 
+def is_run_dir(directory: Path) -> bool:
+    return (Path(directory) / ".hydra" / "config.yaml").is_file()
+
+
+def default_output(genome_path: Path, seeds: int, first_seed: int, overrides: list[str]) -> Path:
+    """A name that says what was evaluated, how often and with which settings; in the run
+    directory when the genome belongs to one, else under outputs/evaluations/."""
+    import hashlib
+
+    name = f"evaluation_{genome_path.stem}_{seeds}"
+    if first_seed != 1:
+        name += f"_from{first_seed}"
+    if overrides:
+        name += "_" + hashlib.sha1("\n".join(sorted(overrides)).encode()).hexdigest()[:6]
+    directory = genome_path.parent if is_run_dir(genome_path.parent) else Path("outputs") / "evaluations"
+    return directory / f"{name}.json"
+
+
+def _store_candidates(uri: str, run_dir: Path) -> list[str]:
+    """A relative SQLite store is relative to where the run started: try the working
+    directory, then the run directory's ancestors."""
+    if not uri.startswith("sqlite:///") or Path(uri[len("sqlite:///"):]).is_absolute():
+        return [uri]
+    rel = Path(uri[len("sqlite:///"):])
+    dbs = [rel] + [parent / rel for parent in Path(run_dir).resolve().parents]
+    return [f"sqlite:///{db.resolve()}" for db in dbs if db.is_file()]
+
+
+def tracked_run(run_dir: Path):
+    """(client, run id) of the MLflow run that produced a run directory, or None."""
+    import pickle
+
+    from omegaconf import OmegaConf
+
+    from swarmlab.assembly import run_config
+    from swarmlab.tracking import MlflowConfig, resolve_uri
+
+    run_dir = Path(run_dir)
+    checkpoint = run_dir / "checkpoint.pkl"
+    if not is_run_dir(run_dir) or not checkpoint.is_file():
+        return None
+    try:
+        run_id = pickle.loads(checkpoint.read_bytes()).get("run_id")  # written by this run itself
+        cfg = run_config(run_dir)
+    except Exception:
+        return None
+    if not run_id or cfg.get("logger") is None or cfg.logger.get("name") != "mlflow":
+        return None
+    logger_cfg = MlflowConfig(**OmegaConf.to_container(cfg.logger, resolve=True))
+    from mlflow.tracking import MlflowClient
+
+    for uri in _store_candidates(resolve_uri(logger_cfg), run_dir):
+        try:
+            client = MlflowClient(tracking_uri=uri)
+            client.get_run(run_id)
+            return client, run_id
+        except Exception:
+            continue
+    return None
+
+
+def log_to_run(genome_path: Path, metrics: dict | None = None, files=()) -> str | None:
+    """Log numbers and files to the MLflow run of the genome's run directory, if it has one;
+    returns the run id (None when there is none or the store does not answer)."""
+    found = tracked_run(Path(genome_path).parent)
+    if found is None:
+        return None
+    client, run_id = found
+    try:
+        if metrics:
+            import time as _time
+
+            from mlflow.entities import Metric
+
+            ts = int(_time.time() * 1000)
+            client.log_batch(run_id, metrics=[Metric(k, float(v), ts, 0) for k, v in metrics.items()])
+        for f in files:
+            if Path(f).is_file():
+                client.log_artifact(run_id, str(f))
+    except Exception as exc:
+        print(f"note: not logged to MLflow run {run_id} ({type(exc).__name__})", file=sys.stderr)
+        return None
+    return run_id
+
+
 def main(argv: list[str] | None = None) -> None:
     from swarmlab.files import atomic_write_json
 
@@ -121,7 +212,7 @@ def main(argv: list[str] | None = None) -> None:
         own, overrides = parse(argv)
         genome_path = Path(own["genome"])
         seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
-        out = Path(own.get("output") or genome_path.with_name(f"evaluation_{own['seeds']}.json"))
+        out = Path(own.get("output") or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
         report = evaluate(genome_path, seeds, overrides)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(out, report)
@@ -132,8 +223,11 @@ def main(argv: list[str] | None = None) -> None:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"swarmlab.evaluate: error: {msg}", file=sys.stderr)
         sys.exit(2)
+    key = "eval_" + out.stem.removeprefix("evaluation_")
+    run_id = log_to_run(genome_path, {f"{key}_{k}": report[k] for k in ("mean", "std", "median", "min", "max")},
+                        files=[out])
     print(f"{report['fitness']} over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, "
-          f"median {report['median']:.4f} -> {out}")
+          f"median {report['median']:.4f} -> {out}" + (f" (MLflow run {run_id})" if run_id else ""))
 
 
 if __name__ == "__main__":

@@ -22,9 +22,11 @@ import numpy as np
 from omegaconf import DictConfig
 
 from swarmlab import registry
+from swarmlab.animate import animate_run
 from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import atomic_write_json, atomic_write_text
+from swarmlab.heldout import score_run
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -144,7 +146,10 @@ class Experiment:
             self.save_checkpoint()
             if cfg.get("figures", True):
                 self.write_figures()
-            summary = self.write_summary(stop_reason)
+            heldout = score_run(self)  # eval_seeds held-out spawns (swarmlab.heldout)
+            if cfg.get("animate", False):
+                animate_run(self)  # the best controller to animation.mp4 (swarmlab.animate)
+            summary = self.write_summary(stop_reason, heldout)
             status = "FINISHED"
             return summary
         except KeyboardInterrupt:
@@ -173,7 +178,7 @@ class Experiment:
         except Exception as exc:  # figures are a convenience: never lose a finished run over them
             warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
-    def write_summary(self, stop_reason: str) -> dict:
+    def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
         genome, fitness = self.optimizer.best
         summary = {
             "best_fitness": float(fitness),
@@ -185,6 +190,8 @@ class Experiment:
             "spawn_seeds": list(self.configs["world"].spawn_seeds),
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items()},
         }
+        if heldout is not None:
+            summary["heldout"] = heldout
         atomic_write_json(self.run_dir / "summary.json", summary)
         return summary
 

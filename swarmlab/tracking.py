@@ -26,6 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.contracts import Logger
 from swarmlab.errors import ConfigError
+from swarmlab.naming import overrides_hash, run_name, run_overrides
 from swarmlab.registry import loggers
 
 DEFAULT_URI = "sqlite:///outputs/mlflow.db"
@@ -144,7 +145,8 @@ class MlflowLogger(Logger):
         commit = git_commit()
         if commit:
             tags["mlflow.source.git.commit"] = commit
-        name = self.cfg.run_name or f"{tags.get('controller')}-{tags.get('optimizer')}-s{cfg.seed}"
+        name = self.cfg.run_name or run_name(cfg, run_overrides(run_dir))
+        tags["overrides_hash"] = overrides_hash(run_overrides(run_dir)) or "none"
         tags[MLFLOW_RUN_NAME] = name
         parent = os.environ.get(PARENT_ENV)
         if parent:
@@ -179,6 +181,31 @@ class MlflowLogger(Logger):
         if figures.is_dir():
             self.client.log_artifacts(self.run_id, str(figures), artifact_path="figures")
         self.client.set_terminated(self.run_id, status=status)
+
+
+def log_metrics(logger, values: dict, step: int = 0) -> None:
+    """Log numbers to a logger's MLflow run in one batch (nothing for other loggers)."""
+    client, run_id = getattr(logger, "client", None), getattr(logger, "run_id", None)
+    if client is None or run_id is None or not values:
+        return
+    import time
+
+    from mlflow.entities import Metric
+
+    ts = int(time.time() * 1000)
+    client.log_batch(run_id, metrics=[Metric(k, float(v), ts, step) for k, v in values.items()])
+
+
+def log_artifact(logger, path: Path, artifact_path: str | None = None) -> None:
+    """Attach a file to a logger's MLflow run (nothing for other loggers)."""
+    client, run_id = getattr(logger, "client", None), getattr(logger, "run_id", None)
+    if client is not None and run_id is not None and Path(path).is_file():
+        client.log_artifact(run_id, str(path), artifact_path=artifact_path)
+
+
+def log_figure(client, run_id: str, figure, artifact_file: str) -> None:
+    """A matplotlib figure as an artifact of an MLflow run (`MlflowClient.log_figure`)."""
+    client.log_figure(run_id, figure, artifact_file)
 
 
 class SweepCallback(Callback):
