@@ -17,13 +17,20 @@ defaults:
 
 seed: 0
 epochs: 1000
+eval_seeds: 100  # held-out spawns scored at the end of a run (0: off)
+animate: false  # render the best controller to animation.mp4 at the end
+verbose: false  # true: let third-party INFO lines through
 
 hydra:
   callbacks:
+    quiet:  # third-party INFO lines off the terminal unless verbose=true
+      _target_: swarmlab.terminal.Quiet
     warm_kernels:  # compile the episode kernel once before parallel jobs load it
       _target_: swarmlab.sweep.WarmKernels
     mlflow_sweep:  # one MLflow parent run per sweep, created before the jobs start
       _target_: swarmlab.tracking.SweepCallback
+    sweep_summary:  # one line per job at the end of a sweep
+      _target_: swarmlab.terminal.SweepSummary
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${controller.name}_${optimizer.name}_s${seed}
   sweep:

@@ -17,13 +17,13 @@ neurons' colour is their charge relative to the threshold, a yellow ring a spike
 and the raster under it every neuron's spikes and charge per cycle over the last ticks.
 
 Frames are drawn with matplotlib (the static parts once, the moving parts blitted on top)
-and encoded by ffmpeg (imageio-ffmpeg): one frame per `every` ticks of the first `ticks`.
+and encoded by ffmpeg (imageio-ffmpeg): one frame per `every` ticks of the first `ticks`,
+`width` pixels wide (MP4: every=1, width=1280; GIF: every=2, width=640 unless given).
 Default output: `animation_s<spawn>_a<agent>.mp4` in the run directory, or under
 `outputs/animations/` for a genome outside a run directory.
 """
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 import time
@@ -232,7 +232,7 @@ class Scene:
 
     # layout and static parts
     def _build(self) -> None:
-        fig, rec = self.fig, self.rec
+        fig = self.fig
         if self.side:
             gs = fig.add_gridspec(2, 2, width_ratios=[1.15, 1], height_ratios=[4.2, 1], left=0.05, right=0.98,
                                   bottom=0.07, top=0.94, wspace=0.12, hspace=0.28)
@@ -258,7 +258,11 @@ class Scene:
         return artist
 
     def _build_arena(self) -> None:
-        from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
+        from matplotlib.collections import (
+            EllipseCollection,
+            LineCollection,
+            PolyCollection,
+        )
 
         ax, rec = self.ax, self.rec
         xy = rec.trajectory[:, :, :2].reshape(-1, 2)
@@ -514,11 +518,12 @@ def render(rec: Recording, out: Path, agent: int = 0, every: int = 1, fps: int =
     tmp = out.with_name(f".{out.stem}.partial{out.suffix}")
     if suffix == ".mp4":
         writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), pix_fmt_in="rgba", fps=fps, codec="libx264",
-                                             quality=6, macro_block_size=2, output_params=["-preset", "veryfast", "-f", "mp4"])
+                                             quality=6, macro_block_size=2, ffmpeg_log_level="error",
+                                             output_params=["-preset", "veryfast", "-f", "mp4"])
     else:
-        graph = "split[a][b];[a]palettegen=stats_mode=single:max_colors=128[p];[b][p]paletteuse=new=1:dither=none"
+        graph = "split[a][b];[a]palettegen=stats_mode=single:max_colors=64[p];[b][p]paletteuse=new=1:dither=none"
         writer = imageio_ffmpeg.write_frames(str(tmp), (w, h), pix_fmt_in="rgba", fps=fps, codec="gif",
-                                             pix_fmt_out="pal8",
+                                             pix_fmt_out="pal8", ffmpeg_log_level="error",
                                              macro_block_size=1, output_params=["-filter_complex", graph, "-loop", "0",
                                                                                 "-f", "gif"])
     writer.send(None)
@@ -609,8 +614,10 @@ def main(argv: list[str] | None = None) -> None:
     try:
         own, overrides = parse(argv)
         genome_path = Path(own["genome"])
-        opts = {"every": _int(own, "every", 1, 1), "fps": _int(own, "fps", 30, 1), "ticks": _int(own, "ticks", None, 1),
-                "trail": _int(own, "trail", 100, 0), "width": _int(own, "width", 1280, 160)}
+        gif = str(own.get("out", "")).lower().endswith(".gif")  # GIFs are big: fewer, smaller frames by default
+        opts = {"every": _int(own, "every", 2 if gif else 1, 1), "fps": _int(own, "fps", 30, 1),
+                "ticks": _int(own, "ticks", None, 1), "trail": _int(own, "trail", 100, 0),
+                "width": _int(own, "width", 640 if gif else 1280, 160)}
         episode, genome = load(genome_path, overrides)
         spawn = _int(own, "spawn", int(episode.world.spawn_seeds[0]), 0)
         agent = _int(own, "agent", 0, 0)

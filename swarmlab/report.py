@@ -34,7 +34,7 @@ import io
 import json
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -284,9 +284,9 @@ def fig_network_size(groups: dict[str, list[RunData]]):
             neurons.plot(r.epochs, r.column("best_neurons"), **kw)
             synapses.plot(r.epochs, r.column("best_synapses"), **kw)
     for ax, what in ((neurons, "neurons"), (synapses, "synapses")):
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
         ax.set_ylabel(what)
-    synapses.xaxis.set_major_locator(MaxNLocator(integer=True))
+    synapses.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     neurons.set_title("size of the epoch's best network")
     synapses.set_xlabel("epoch")
     neurons.legend(fontsize=7, loc="upper right")

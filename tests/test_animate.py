@@ -1,0 +1,142 @@
+"""Animation and live viewer: frames, sizes, the network side panel against the episode."""
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from swarmlab import animate, assembly
+
+
+@pytest.fixture(scope="module")
+def snn(shared_data_module):
+    """The authors' 7-node mill on a short episode."""
+    episode = assembly.episode_for(["controller=snn", "optimizer=eons", "world.ticks=60", "fitness.window=30"])
+    data = json.loads((shared_data_module / "networks" / "authors_mill_7node.json").read_text())
+    genome = episode.controller.genome_from_json(data)
+    return episode, genome, animate.record(episode, genome, 0)
+
+
+@pytest.fixture(scope="module")
+def shared_data_module():
+    from conftest import SHARED
+
+    if not SHARED.is_dir():
+        pytest.skip(f"reference data not found at {SHARED}")
+    return SHARED
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_rendered_file_has_the_frames_and_size(snn, tmp_path, suffix):
+    _, _, rec = snn
+    out = tmp_path / f"a{suffix}"
+    info = animate.render(rec, out, every=3, width=640)
+    assert info["frames"] == 20 and (info["width"], info["height"]) == (640, 360)  # 60 ticks, every 3rd
+    if suffix == ".mp4":
+        import imageio_ffmpeg
+
+        reader = imageio_ffmpeg.read_frames(str(out))
+        meta = next(reader)
+        frames = sum(1 for _ in reader)
+        assert tuple(meta["size"]) == (640, 360) and frames == 20
+    else:
+        from PIL import Image
+
+        with Image.open(out) as im:
+            assert im.size == (640, 360) and im.n_frames == 20
+    assert not list(tmp_path.glob(".*partial*"))
+
+
+def test_frames_change_and_ticks_limit(snn):
+    _, _, rec = snn
+    scene = animate.Scene(rec, agent=2, width=640)
+    a, b = scene.frame(0), scene.frame(40)
+    assert a.shape == (360, 640, 3) and a.dtype == np.uint8 and (a != b).any()
+    assert list(animate.frame_ticks(1000, every=4, ticks=20)) == [0, 4, 8, 12, 16]
+    assert len(animate.frame_ticks(1000)) == 1000
+
+
+def test_side_panel_is_the_agents_own_network(snn):
+    """Decoding the traced output counts gives the turn rate the agent really turned with."""
+    episode, _, rec = snn
+    agent = 3
+    view = animate.NetworkView(rec, agent)
+    dt = episode.dynamics.cfg.dt
+    _, heading0 = episode.world.spawn([0])
+    heading = np.concatenate([[heading0[0, agent]], rec.trajectory[:, agent, 2]])
+    turned = np.angle(np.exp(1j * np.diff(heading))) / dt
+    assert np.allclose(view.controls[:, 1], turned, atol=1e-9)
+    assert view.fired.shape == (rec.ticks, 7) and view.fired.any()
+
+
+def test_output_labels():
+    codec = {"v_pair": [0, 1], "w_pair": [2, 3], "sign_v": 1.0, "sign_w": 1.0}
+    assert animate.output_labels(codec, 4) == ["out0: -v", "out1: +v", "out2: -w", "out3: +w"]
+    assert animate.output_labels({**codec, "sign_w": -1.0}, 4)[2:] == ["out2: +w", "out3: -w"]
+    assert animate.output_labels(None, 2) == ["out0", "out1"]
+
+
+def test_layout_inputs_top_outputs_bottom(snn):
+    _, genome, _ = snn
+    pos = animate.layout(genome)
+    assert all(pos[n][1] == 1.0 for n in genome.inputs) and all(pos[n][1] == 0.0 for n in genome.outputs)
+    assert all(0 < pos[n][1] < 1 for n in genome.hidden_ids)
+
+
+def test_viewer_controls(snn):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from swarmlab.viewer import Viewer
+
+    _, _, rec = snn
+    fig = Figure(figsize=animate.FIG_SIZE, dpi=50)
+    FigureCanvasAgg(fig)
+    v = Viewer(rec, agent=0, figure=fig)
+    key = lambda k: v.on_key(SimpleNamespace(key=k))
+    v.advance()
+    assert v.tick == 1 and v.playing
+    key(" ")
+    assert not v.playing
+    v.advance()
+    assert v.tick == 1
+    key("right"), key("right"), key("left")
+    assert v.tick == 2
+    key("+"), key("+")
+    assert v.speed == 4
+    key(" "), v.advance()
+    assert v.tick == 6
+    key("up")
+    assert v.agent == 1 and v.scene.view is not None
+    key("down"), key("down")
+    assert v.agent == rec.n_agents - 1
+    x, y = rec.trajectory[v.tick, 4, :2]
+    v.on_click(SimpleNamespace(inaxes=v.scene.ax, xdata=x, ydata=y))
+    assert v.agent == 4
+    for _ in range(100):
+        v.advance()
+    assert v.tick == rec.ticks - 1 and not v.playing  # stops at the end
+
+
+def test_viewer_headless_renders_a_file(tmp_path, monkeypatch, capsys, shared_data_module):
+    from swarmlab import viewer
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
+    out = tmp_path / "v.mp4"
+    net = shared_data_module / "networks" / "authors_mill_7node.json"
+    viewer.main([f"genome={net}", "world.ticks=30", "fitness.window=10", f"out={out}"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 1 and "no display" in lines[0] and str(out) in lines[0]
+    assert out.stat().st_size > 0
+
+
+def test_animate_bad_input_one_line(tmp_path, capsys, shared_data_module):
+    net = shared_data_module / "networks" / "authors_mill_7node.json"
+    for argv in ([], [f"genome={tmp_path / 'nope.json'}"], [f"genome={net}", "agent=99"],
+                 [f"genome={net}", "every=0"], [f"genome={net}", f"out={tmp_path / 'a.avi'}"]):
+        with pytest.raises(SystemExit) as e:
+            animate.main(argv)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.animate: error: "), err
