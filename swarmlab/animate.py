@@ -199,12 +199,12 @@ class NetworkView:
 
 
 def _raster_rgb(level: np.ndarray, spikes: np.ndarray) -> np.ndarray:
-    """Charge / threshold as colour, spikes in black: [nodes, cycles, 3] floats."""
+    """Charge / threshold as colour, spikes in black: [nodes, cycles, 4] RGBA bytes."""
     import matplotlib
 
-    rgb = matplotlib.colormaps["RdBu_r"]((level + 1.5) / 3.0)[..., :3]
-    rgb[spikes] = 0.0
-    return np.ascontiguousarray(np.transpose(rgb, (1, 0, 2)))
+    rgba = matplotlib.colormaps["RdBu_r"]((level + 1.5) / 3.0, bytes=True)
+    rgba[spikes, :3] = 0
+    return np.ascontiguousarray(np.transpose(rgba, (1, 0, 2)))
 
 
 # -- the scene --------------------------------------------------------------------------------
@@ -214,8 +214,13 @@ class Scene:
     The static parts (axes, fitness curve, network synapses, labels) are drawn once into a
     background; `frame(tick)` restores it and draws the moving artists on top (blitting)."""
 
-    def __init__(self, rec: Recording, agent: int = 0, trail: int = 100, width: int = 1280, figure=None):
+    def __init__(self, rec: Recording, agent: int = 0, trail: int = 100, width: int = 1280, figure=None,
+                 paint: bool = True):
         self.rec, self.trail = rec, int(trail)
+        # paint: the changing numbers and the raster go straight into the frame's pixels (files);
+        # otherwise they are matplotlib artists (a window, which redraws everything)
+        self.paint = paint
+        self.painted: list = []  # Text artists drawn by PixelText instead of matplotlib
         self.agent = int(agent)
         self.dpi = width / FIG_SIZE[0]
         self.side = rec.network is not None
@@ -257,6 +262,15 @@ class Scene:
         self.animated.append(artist)
         return artist
 
+    def _number_text(self, text):
+        """A text whose content changes every frame: painted (fast) or a matplotlib artist."""
+        if self.paint:
+            text.set_animated(True)  # kept out of the background, never drawn by matplotlib
+            self.painted.append(text)
+        else:
+            self._anim(text)
+        return text
+
     def _build_arena(self) -> None:
         from matplotlib.collections import (
             EllipseCollection,
@@ -294,13 +308,12 @@ class Scene:
         # static labels in the background, only the numbers are redrawn per frame
         labels = (("tick", f"/{rec.ticks}"), (f"{rec.label} so far", f"(final {rec.score:.4f})"),
                   ("sensors on", f"/{rec.n_agents}"))
-        self.status = []
-        for k, (before, after) in enumerate(labels):
-            y = 0.985 - 0.045 * k
-            ax.text(0.01, y, before, transform=ax.transAxes, va="top", fontsize=8, zorder=6)
-            self.status.append(self._anim(ax.text(0.36, y, "", transform=ax.transAxes, va="top", ha="right",
-                                                  fontsize=8, zorder=6)))
-            ax.text(0.37, y, after, transform=ax.transAxes, va="top", fontsize=8, zorder=6, color="0.35")
+        ax.text(0.01, 0.985, "\n".join(b for b, _ in labels), transform=ax.transAxes, va="top", fontsize=8,
+                zorder=6)
+        ax.text(0.37, 0.985, "\n".join(a for _, a in labels), transform=ax.transAxes, va="top", fontsize=8,
+                zorder=6, color="0.35")
+        self.status = self._number_text(ax.text(0.36, 0.985, "", transform=ax.transAxes, va="top", ha="right",
+                                         fontsize=8, zorder=6))
         ax.set_title(f"spawn {rec.spawn}: {rec.n_agents} agents; green whisker: sensor sees something",
                      fontsize=9)
 
@@ -338,12 +351,13 @@ class Scene:
         for k, n in enumerate(net.inputs):
             nx.annotate(f"in{k} (h={k})", self.pos[n], xytext=(0, 9), textcoords="offset points", ha="center",
                         fontsize=7)
-        self.out_text = []
         for o, n in enumerate(net.outputs):
             nx.annotate(labels[o], self.pos[n], xytext=(0, -12), textcoords="offset points", ha="center",
                         fontsize=7, va="top")
-            self.out_text.append(self._anim(nx.annotate("", self.pos[n], xytext=(0, -21), textcoords="offset points",
-                                                        ha="center", va="top", fontsize=7, color="0.3")))
+            x, y = self.pos[n]
+            nx.plot([x - 0.035, x + 0.035], [y - 0.11, y - 0.11], color="0.6", lw=0.6)  # the bar's full scale
+        self.count_bars = self._anim(LineCollection([], colors="0.25", lw=3.0, zorder=3))
+        nx.add_collection(self.count_bars)
         self.node_order = ids
         xy = np.array([self.pos[n] for n in ids])
         self.nodes = self._anim(nx.scatter(xy[:, 0], xy[:, 1], s=110, c=np.zeros(len(ids)), cmap="RdBu_r",
@@ -351,16 +365,25 @@ class Scene:
         nx.set_xlim(0, 1)
         nx.set_ylim(-0.16, 1.2)
         nx.axis("off")
-        self.net_title = self._anim(nx.text(0.5, 1.0, "", ha="center", va="top", fontsize=9,
-                                            transform=nx.transAxes))
-        self.controls_text = self._anim(nx.text(0.5, -0.04, "", ha="center", va="top", fontsize=8,
+        self.net_title = nx.text(0.5, 1.0, "", ha="center", va="top", fontsize=9, transform=nx.transAxes)
+        nx.text(0.5, -0.02, "output bars: fires in the tick's counting window", ha="center", va="top", fontsize=6,
+                color="0.4", transform=nx.transAxes)
+        self.controls_text = self._number_text(nx.text(0.5, -0.07, "", ha="center", va="top", fontsize=8,
                                                 family="monospace", transform=nx.transAxes))
         rx = self.rx
         self.raster_ticks = 12
         per_tick = rec.codec["pre"] + rec.codec["window"]
         width = self.raster_ticks * per_tick
-        self.raster = self._anim(rx.imshow(np.ones((len(ids), width, 3)), aspect="auto", interpolation="nearest",
-                                           origin="upper", extent=(-width, 0, len(ids) - 0.5, -0.5)))
+        rx.set_xlim(-width, 0)
+        # the raster is an image at the axes' pixels (no resampling per frame)
+        box = rx.get_window_extent()
+        self.raster_px = (max(1, int(box.height) - 1), max(1, int(box.width) - 1))
+        self.raster_rows = np.arange(self.raster_px[0]) * len(ids) // self.raster_px[0]
+        self.raster_cols = np.arange(self.raster_px[1]) * width // self.raster_px[1]
+        self.raster_box = (int(box.x0) + 1, int(box.y0) + 1)  # display pixels, origin bottom left
+        self.raster_img = np.full((*self.raster_px, 4), 255, np.uint8)
+        self.raster_artist = None if self.paint else self._anim(
+            rx.imshow(self.raster_img, aspect="auto", interpolation="nearest", extent=(-width, 0, len(ids) - 0.5, -0.5)))
         rx.set_xticks([-width, -width // 2, 0], [f"-{self.raster_ticks}", f"-{self.raster_ticks // 2}", "now"])
         rx.set_ylim(len(ids) - 0.5, -0.5)
         rx.set_ylabel("neuron", fontsize=7)
@@ -378,6 +401,9 @@ class Scene:
         self.agent = int(agent) % self.rec.n_agents
         if self.side:
             self.view = NetworkView(self.rec, self.agent)
+            self.net_title.set_text(f"agent {self.agent}'s network ({len(self.node_order)} neurons, "
+                                    f"{len(self.rec.network.edges)} synapses)")
+            self.background = None  # the title is part of the background
             # the trace's column order -> scatter order
             col = {n: j for j, n in enumerate(self.view.ids)}
             self.node_cols = np.array([col.get(n, -1) for n in self.node_order])
@@ -425,8 +451,7 @@ class Scene:
                     cols.append((*self.colors[i, :3], alpha))
         self.trails.set_segments(segs)
         self.trails.set_colors(cols if cols else "none")
-        for text, value in zip(self.status, (f"{t + 1}", f"{rec.running[t]:.4f}", f"{int(on.sum())}")):
-            text.set_text(value)
+        self.status.set_text(f"{t + 1}\n{rec.running[t]:.4f}\n{int(on.sum())}")
         self.curve.set_data(np.arange(t + 1), rec.running[:t + 1])
         self.cursor.set_xdata([t, t])
         if self.side:
@@ -435,8 +460,6 @@ class Scene:
 
     def _update_network(self, t: int) -> None:
         v = self.view
-        self.net_title.set_text(f"agent {self.agent}'s network ({len(self.node_order)} neurons, "
-                                f"{len(self.rec.network.edges)} synapses), tick {t + 1}")
         if v.trace is None:
             self.controls_text.set_text("(no trace for this encoder)")
             return
@@ -450,18 +473,25 @@ class Scene:
         self.active_edges.set_segments([s for a, s in zip(self.edge_src, self.edge_segs) if a in firing])
         counts = v.counts[t]
         window = self.rec.codec["window"]
-        for o, text in enumerate(self.out_text):
-            text.set_text(f"{counts[o]}/{window}" if o < len(counts) else "")
+        bars = []
+        for o, n in enumerate(self.rec.network.outputs):
+            if o < len(counts):
+                x, y = self.pos[n]
+                left = x - 0.035
+                bars.append([(left, y - 0.11), (left + 0.07 * counts[o] / window, y - 0.11)])
+        self.count_bars.set_segments(bars)
         h = int(self.rec.readings_in(self.agent)[t])
         if v.controls is not None:
             vv, ww = v.controls[t]
-            self.controls_text.set_text(f"input h={h}   v = {vv:+.3f} m/s   w = {ww:+.3f} rad/s")
+            self.controls_text.set_text(f"h={h}  v={vv:+.3f} m/s  w={ww:+.3f} rad/s")
         k1 = (t + 1) * v.per_tick
         width = self.raster_ticks * v.per_tick
-        img = np.ones((v.raster.shape[0], width, 3))
+        window_img = np.full((v.raster.shape[0], width, 4), 255, np.uint8)
         part = v.raster[:, max(0, k1 - width):k1]
-        img[:, width - part.shape[1]:] = part
-        self.raster.set_data(img)
+        window_img[:, width - part.shape[1]:] = part
+        self.raster_img = window_img[self.raster_rows][:, self.raster_cols]
+        if self.raster_artist is not None:
+            self.raster_artist.set_data(window_img)
 
     # drawing
     def draw_background(self) -> None:
@@ -478,11 +508,70 @@ class Scene:
         canvas.restore_region(self.background)
         for artist in self.update(t):
             self.fig.draw_artist(artist)
-        return np.asarray(canvas.buffer_rgba())
+        buf = np.asarray(canvas.buffer_rgba())
+        if self.paint:
+            if self.side:
+                self._paint_raster(buf)
+            for text in self.painted:
+                _pixel_text(buf, text, self.fig.dpi)
+        return buf
+
+    def _paint_raster(self, buf: np.ndarray) -> None:
+        """The raster straight into the frame's pixels (an image artist would resample every frame)."""
+        x0, y0 = self.raster_box
+        h, w = self.raster_img.shape[:2]
+        top = buf.shape[0] - y0 - h
+        buf[top:top + h, x0:x0 + w] = self.raster_img
 
     def frame(self, t: int) -> np.ndarray:
         """The picture at tick t as an RGB array [H, W, 3] (uint8)."""
         return self.frame_rgba(t)[:, :, :3].copy()
+
+
+_FONTS: dict = {}
+
+
+def _pixel_text(buf: np.ndarray, text, dpi: float) -> None:
+    """Paint a matplotlib Text's string into an RGBA frame with PIL (same font and size), blending
+    it over what is there; about a tenth of what matplotlib's text drawing costs per frame."""
+    from matplotlib import font_manager
+    from PIL import Image, ImageDraw, ImageFont
+
+    content = text.get_text()
+    if not content:
+        return
+    size = max(1, round(text.get_fontsize() * dpi / 72))
+    key = (tuple(text.get_fontfamily()), size)
+    if key not in _FONTS:
+        path = font_manager.findfont(font_manager.FontProperties(family=text.get_fontfamily()))
+        _FONTS[key] = ImageFont.truetype(path, size)
+    font = _FONTS[key]
+    lines = content.split("\n")
+    ascent, descent = font.getmetrics()
+    spacing = getattr(text, "_linespacing", 1.2)
+    step = round((ascent + descent) * (spacing if isinstance(spacing, (int, float)) else 1.2))
+    w = max(int(font.getlength(line)) for line in lines) + 2
+    h = step * len(lines) + 2
+    mask = Image.new("L", (w, h), 0)
+    draw = ImageDraw.Draw(mask)
+    ha = text.get_horizontalalignment()
+    for k, line in enumerate(lines):
+        lw = font.getlength(line)
+        x = {"left": 0, "center": (w - lw) / 2, "right": w - lw - 1}[ha]
+        draw.text((x, k * step), line, font=font, fill=255)
+    x_px, y_px = text.get_transform().transform(text.get_position())
+    left = int(round(x_px - {"left": 0, "center": w / 2, "right": w}[ha]))
+    top = int(round(buf.shape[0] - y_px))  # va="top"
+    a = np.asarray(mask, dtype=np.float32)[:, :, None] / 255.0
+    y0, y1, x0, x1 = max(top, 0), min(top + h, buf.shape[0]), max(left, 0), min(left + w, buf.shape[1])
+    if y1 <= y0 or x1 <= x0:
+        return
+    a = a[y0 - top:y1 - top, x0 - left:x1 - left]
+    import matplotlib.colors as mcolors
+
+    color = np.array(mcolors.to_rgb(text.get_color()), dtype=np.float32) * 255
+    region = buf[y0:y1, x0:x1, :3]
+    region[...] = (region * (1 - a) + color * a).astype(np.uint8)
 
 
 def _agent_colors(n: int) -> np.ndarray:

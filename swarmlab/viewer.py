@@ -33,7 +33,7 @@ class Viewer:
     def __init__(self, rec, agent: int = 0, trail: int = 100, figure=None):
         from swarmlab.animate import Scene
 
-        self.scene = Scene(rec, agent=agent, trail=trail, figure=figure)
+        self.scene = Scene(rec, agent=agent, trail=trail, figure=figure, paint=False)
         for artist in self.scene.animated:  # a window redraws everything: no blitting
             artist.set_animated(False)
         self.rec = rec

@@ -1,0 +1,56 @@
+"""End to end: a tracked sweep, its summary table, a quiet terminal, the report logged to
+the sweep's parent run, held-out scores and evaluations in the runs' MLflow runs."""
+import json
+
+import pytest
+
+from conftest import run_cli
+
+SMALL = ["epochs=3", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false", "eval_seeds=4"]
+
+
+def client(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+
+
+@pytest.mark.slow
+def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
+    r = run_cli(["-m", "seed=0,1", *SMALL], cwd=tmp_path, timeout=900)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout + r.stderr
+    assert " INFO " not in out and "Creating initial MLflow database" not in out  # quiet by default
+    table = out[out.index("sweep of 2 runs"):].splitlines()
+    assert table[1].split()[:3] == ["job", "run", "best"] and len(table) == 4
+    assert table[2].split()[1].startswith("symbolic-cmaes/s0/") and table[3].split()[1].startswith("symbolic-cmaes/s1/")
+
+    c = client(tmp_path)
+    runs = c.search_runs([c.get_experiment_by_name("swarmlab").experiment_id])
+    (parent,) = [x for x in runs if x.data.tags.get("sweep") == "parent"]
+    children = [x for x in runs if "mlflow.parentRunId" in x.data.tags]
+    assert len({x.info.run_name for x in children}) == 2  # names say which seed
+    for child in children:
+        assert 0 <= child.data.metrics["heldout_mean"] <= 1
+        assert "heldout_4.json" in {a.path for a in c.list_artifacts(child.info.run_id)}
+
+    r = run_cli([f"parent={parent.info.run_id}", "out=outputs/report"], cwd=tmp_path, module="swarmlab.report",
+                timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "| symbolic-cmaes | 2 |" in r.stdout
+    logged = {a.path for a in c.list_artifacts(parent.info.run_id, "report")}
+    assert {"report/best_fitness.png", "report/heldout.png", "report/comparison.md", "report/comparison.csv"} <= logged
+
+    run_dir = next(tmp_path.glob("outputs/sweeps/*/*/0_*"))
+    r = run_cli([f"genome={run_dir / 'best_genome.json'}", "seeds=3"], cwd=tmp_path, module="swarmlab.evaluate")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((run_dir / "evaluation_best_genome_3.json").read_text())["seeds"] == [1, 2, 3]
+    (child,) = [x for x in children if x.data.tags["run_dir"] == str(run_dir.resolve())]
+    assert "eval_best_genome_3_mean" in c.get_run(child.info.run_id).data.metrics
+
+
+@pytest.mark.slow
+def test_verbose_lets_library_lines_through(tmp_path):
+    r = run_cli([*SMALL, "eval_seeds=0", "verbose=true", "logger=mlflow"], cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "Creating initial MLflow database" in r.stdout + r.stderr
