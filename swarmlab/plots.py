@@ -129,7 +129,9 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
         bx.plot(ticks, series[:, k], label=name, lw=0.8)
     on = (traj[:, :, 3] > 0).mean(axis=1)
     k = min(25, len(on))
-    bx.plot(ticks, np.convolve(on, np.ones(k) / k, mode="same"), lw=0.8, color="limegreen",
+    kernel = np.ones(k)
+    smooth = np.convolve(on, kernel, mode="same") / np.convolve(np.ones_like(on), kernel, mode="same")  # no edge dip
+    bx.plot(ticks, smooth, lw=0.8, color="limegreen",
             label=f"sensors on ({k}-tick mean)")
     running = running_fitness(episode.fitness, series)
     bx.plot(ticks, running, color="black", lw=1.5, label=f"{label} so far")

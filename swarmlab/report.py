@@ -580,7 +580,8 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     print(markdown(report["rows"]).split("\n\n", 1)[1], end="")
     where = f" (logged to MLflow run {report['mlflow_run']})" if report["mlflow_run"] else ""
-    print(f"{len(runs)} runs, {len(report['rows'])} pipelines -> {report['out']}{where}")
+    n = len(report["rows"])
+    print(f"{len(runs)} runs, {n} pipeline{'' if n == 1 else 's'} -> {report['out']}{where}")
 
 
 if __name__ == "__main__":
