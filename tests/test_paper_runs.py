@@ -15,6 +15,8 @@ def test_full_cmaes_run_mills_and_generalises(tmp_path):
     assert summary["best_fitness"] >= 0.97, summary
     r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=100"], cwd=tmp_path, module="swarmlab.evaluate")
     assert r.returncode == 0, r.stderr
-    ev = json.loads((run / "evaluation_100.json").read_text())
+    ev = json.loads((run / "evaluation_best_genome_100.json").read_text())
     assert len(ev["scores"]) == 100
     assert ev["median"] >= 0.95, ev["median"]
+    # the run scored the same controller on the same 100 held-out spawns itself
+    assert summary["heldout"]["mean"] == pytest.approx(ev["mean"])
