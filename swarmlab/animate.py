@@ -324,7 +324,10 @@ class Scene:
         self.curve = self._anim(cx.plot([], [], color="black", lw=1.5)[0])
         self.cursor = self._anim(cx.axvline(0, color="tab:red", lw=0.8))
         cx.set_xlim(0, max(1, rec.ticks - 1))
-        cx.set_ylim(-0.02, 1.02)
+        lo, hi = float(np.nanmin(rec.running)), float(np.nanmax(rec.running))
+        lo, hi = (min(lo, 0.0), max(hi, 1.0)) if lo >= -1e-9 and hi <= 1 + 1e-9 else (lo, hi)  # 0..1 metrics
+        pad = 0.02 * max(hi - lo, 1e-9)
+        cx.set_ylim(lo - pad, hi + pad)
         cx.set_xlabel("tick", fontsize=8)
         cx.set_ylabel(f"{rec.label}\nso far", fontsize=8)
         cx.tick_params(labelsize=7)

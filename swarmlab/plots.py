@@ -138,7 +138,7 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
     window = getattr(episode.fitness.cfg, "window", None)
     if window:
         bx.axvspan(series.shape[0] - window, series.shape[0], color="grey", alpha=0.15, label="fitness window")
-    bx.set(xlabel="tick", ylim=(-0.02, 1.02), title=f"per-tick features; {label} {res.scores[0, 0]:.4f}")
+    bx.set(xlabel="tick", title=f"per-tick features; {label} {res.scores[0, 0]:.4f}")
     bx.legend(fontsize=8, loc="center right")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
