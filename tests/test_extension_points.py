@@ -134,7 +134,7 @@ def test_optimizer_evaluator_logger_plugins(tmp_path):
     d = plugin_dir(tmp_path, "ext_run", "ext_fitness")
     args = ["optimizer=fixed", "evaluator=recording", f"evaluator.path={tmp_path / 'evals.txt'}",
             "logger=events", f"logger.path={tmp_path / 'events.jsonl'}", "fitness=mean_radius",
-            "world.ticks=60", "epochs=5", "figures=false", "progress=false"]
+            "world.ticks=60", "epochs=5", "figures=false", "progress=false", "eval_seeds=0"]  # epochs only
     swarmlab(tmp_path, d, args)
     s = summary(tmp_path)
     assert s["stop_reason"] == "fixed done" and s["epochs"] == 2  # the optimiser's own stop rule
