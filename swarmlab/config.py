@@ -19,6 +19,9 @@ class SwarmlabConfig:
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
     resume: Any = None  # path of a checkpoint / run directory to continue from
     spawns_per_epoch: int = 0  # extra training spawns drawn afresh each epoch (swarmlab/spawns.py); 0: none
+    eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
+    animate: bool = False  # render the best controller to animation.mp4 at the end
+    verbose: bool = False  # let third-party INFO lines through to the terminal
     world: Any = MISSING
     dynamics: Any = MISSING
     sensor: Any = MISSING
@@ -35,6 +38,7 @@ class SwarmlabConfig:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
+        check(self.eval_seeds >= 0, "eval_seeds", "a non-negative integer (0: off)", self.eval_seeds)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
         check(self.resume is None or (isinstance(self.resume, (str, int)) and not isinstance(self.resume, bool)
                                       and str(self.resume).strip() != ""), "resume",

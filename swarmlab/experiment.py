@@ -33,9 +33,11 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from swarmlab import registry, rundir
+from swarmlab.animate import animate_run
 from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
+from swarmlab.heldout import score_run
 from swarmlab.spawns import epoch_spawns
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
@@ -203,9 +205,12 @@ class Experiment:
                 stop_reason = "epochs"
             self.write_best()
             self.save_checkpoint()
-            summary = self.write_summary(stop_reason)
+            heldout = score_run(self)  # eval_seeds held-out spawns (swarmlab.heldout)
+            summary = self.write_summary(stop_reason, heldout)
             if cfg.get("figures", True):  # after the summary: a convenience, outside the run's time
                 self.write_figures()
+            if cfg.get("animate", False):
+                animate_run(self)  # the best controller to animation.mp4 (swarmlab.animate)
             status = "FINISHED"
             return summary
         except KeyboardInterrupt:
@@ -243,7 +248,7 @@ class Experiment:
         except Exception as exc:  # figures are a convenience: never lose a finished run over them
             warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
-    def write_summary(self, stop_reason: str) -> dict:
+    def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
         genome, fitness = self.optimizer.best
         summary = {
             "best_fitness": float(fitness),
@@ -255,6 +260,8 @@ class Experiment:
             "spawn_seeds": list(self.configs["world"].spawn_seeds),
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items()},
         }
+        if heldout is not None:
+            summary["heldout"] = heldout
         atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
         return summary
 
