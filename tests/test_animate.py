@@ -19,11 +19,9 @@ def snn(shared_data_module):
 
 @pytest.fixture(scope="module")
 def shared_data_module():
-    from conftest import SHARED
+    from conftest import DATA
 
-    if not SHARED.is_dir():
-        pytest.skip(f"reference data not found at {SHARED}")
-    return SHARED
+    return DATA
 
 
 @pytest.mark.parametrize("suffix", [".mp4", ".gif"])
