@@ -147,16 +147,12 @@ def check_store_dir(cfg: MlflowConfig) -> None:
 
 def client_for(cfg: MlflowConfig):
     """A client on a store that is known to answer; raises ConfigError in one line otherwise."""
-    import logging
-
     from mlflow.tracking import MlflowClient
 
     uri = resolve_uri(cfg)
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_MAX_RETRIES", "0")
     os.environ.setdefault("MLFLOW_HTTP_REQUEST_TIMEOUT", str(int(cfg.timeout_seconds)))
-    check_store_dir(cfg)
-    for name in ("mlflow.store.db.utils", "alembic"):  # store creation is not news: keep stderr for errors
-        logging.getLogger(name).setLevel(logging.WARNING)
+    check_store_dir(cfg)  # (store creation's INFO lines are kept off the terminal by swarmlab.terminal)
     try:
         with store_lock(uri, cfg.lock_seconds):  # store creation and migration: one process at a time
             client = MlflowClient(tracking_uri=uri)

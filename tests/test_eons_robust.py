@@ -156,7 +156,8 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
     from swarmlab.experiment import Experiment
 
     cfg = compose(["seed=3", "epochs=2", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
-                   "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]"])
+                   "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]",
+                   "eval_seeds=0"])  # the end-of-run held-out scoring would add a third call
     exp = Experiment(cfg, tmp_path)
     seen = []
     evaluate = exp.evaluator.evaluate
