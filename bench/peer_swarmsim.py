@@ -33,7 +33,7 @@ range and either lies between the cone's edge rays or has an edge ray passing wi
 
 Run with the separate Python >= 3.12 environment that holds swarmsim (it does not use swarmlab):
 
-    /work/peer-venv/bin/python bench/peer_swarmsim.py --seeds 1,2,3,4,5,6,7,8,9,10 --json
+    /path/to/swarmsim-venv/bin/python bench/peer_swarmsim.py --seeds 1,2,3,4,5,6,7,8,9,10 --json
 """
 
 from __future__ import annotations
