@@ -23,7 +23,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from swarmlab.errors import ConfigError
 from swarmlab.paths import genome_path as genome_path_of
@@ -109,6 +108,8 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
         result = evaluator.evaluate(episode, [genome], spawn_seeds=seeds)
     finally:
         evaluator.close()
+    from swarmlab.heldout import score_stats
+
     scores = result.scores[0]
     return {
         "genome": str(genome_path),
@@ -116,11 +117,7 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
         "fitness": episode.fitness.label,
         "seeds": seeds,
         "scores": [float(s) for s in scores],
-        "mean": float(np.mean(scores)),
-        "median": float(np.median(scores)),
-        "std": float(np.std(scores)),
-        "min": float(np.min(scores)),
-        "max": float(np.max(scores)),
+        **score_stats(scores),
         "wall_seconds": round(time.perf_counter() - t0, 3),
     }
 

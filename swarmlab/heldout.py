@@ -35,13 +35,16 @@ def score(episode, genome, seeds, evaluator=None) -> dict:
         "fitness": episode.fitness.label,
         "seeds": [int(s) for s in seeds],
         "scores": [float(s) for s in scores],
-        "mean": float(np.mean(scores)),
-        "std": float(np.std(scores)),
-        "median": float(np.median(scores)),
-        "min": float(np.min(scores)),
-        "max": float(np.max(scores)),
+        **score_stats(scores),
         "wall_seconds": round(time.perf_counter() - t0, 3),
     }
+
+
+def score_stats(scores) -> dict:
+    """Mean, std, median, min and max of per-spawn scores (held-out reports and swarmlab.evaluate)."""
+    scores = np.asarray(scores, dtype=float)
+    return {"mean": float(np.mean(scores)), "std": float(np.std(scores)), "median": float(np.median(scores)),
+            "min": float(np.min(scores)), "max": float(np.max(scores))}
 
 
 def brief(report: dict) -> dict:
