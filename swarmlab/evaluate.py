@@ -23,7 +23,6 @@ import sys
 import time
 from pathlib import Path
 
-
 from swarmlab.errors import ConfigError
 from swarmlab.paths import genome_path as genome_path_of
 from swarmlab.validate import check_genome_data
