@@ -37,6 +37,8 @@ VARIANTS: dict[str, list[str]] = {
     "paper_rate3": ["experiment=ablation_rate3"],
     "robust": ["experiment=snn_robust"],
     "robust_rate3": ["experiment=snn_robust_rate3"],
+    "race10x4": ["experiment=snn_robust", "race_top=10", "race_spawns=4"],
+    "race10x9": ["experiment=snn_robust", "race_top=10", "race_spawns=9"],
 }
 
 
@@ -58,7 +60,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
         component_configs,
         compose,
     )
-    from swarmlab.spawns import epoch_spawns
+    from swarmlab.spawns import epoch_spawns, score_epoch
 
     cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
     configs = component_configs(cfg)
@@ -74,15 +76,15 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
     while epoch < int(cfg.epochs):
         genomes = opt.ask()
         spawns = epoch_spawns(world, epoch, seed, int(cfg.spawns_per_epoch))
-        cost = len(genomes) * len(spawns)
+        cost = len(genomes) * len(spawns) + int(cfg.race_spawns) * min(int(cfg.race_top), len(genomes))
         if episodes + cost > budget:
             break
-        res = evaluator.evaluate(episode, genomes, spawn_seeds=spawns)
-        opt.tell(genomes, res.fitness)
-        episodes += cost
+        scored = score_epoch(evaluator, episode, genomes, cfg, epoch)
+        opt.tell(genomes, scored.fitness)
+        episodes += scored.episodes
         epoch += 1
-        s0 = float(res.scores[:, spawns.index(0)].max()) if 0 in spawns else float("nan")
-        rec = {"epoch": epoch, "episodes": episodes, "best": float(res.fitness.max()),
+        s0 = float(scored.scores[:, spawns.index(0)].max()) if 0 in spawns else float("nan")
+        rec = {"epoch": epoch, "episodes": episodes, "best": float(scored.fitness.max()),
                "best_so_far": float(opt.best[1]), "spawn0": s0,
                "structures": len({structure_key(g) for g in genomes}),
                "genotypes": len({genotype_key(g) for g in genomes})}

@@ -19,6 +19,8 @@ class SwarmlabConfig:
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
     resume: Any = None  # path of a checkpoint / run directory to continue from
     spawns_per_epoch: int = 0  # extra training spawns drawn afresh each epoch (swarmlab/spawns.py); 0: none
+    race_top: int = 0  # racing: the q best candidates of an epoch ... (swarmlab/spawns.py); 0: off
+    race_spawns: int = 0  # ... are also scored on this many more pool spawns; 0: off
     eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
     animate: bool = False  # render the best controller to animation.mp4 at the end
     verbose: bool = False  # let third-party INFO lines through to the terminal
@@ -38,6 +40,14 @@ class SwarmlabConfig:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
+        check(self.race_top >= 0, "race_top", "a non-negative integer (0: off)", self.race_top)
+        check(self.race_spawns >= 0, "race_spawns", "a non-negative integer (0: off)", self.race_spawns)
+        from swarmlab.spawns import POOL_SIZE
+
+        check(self.spawns_per_epoch <= POOL_SIZE, "spawns_per_epoch", f"at most the {POOL_SIZE} spawns of the pool",
+              self.spawns_per_epoch)
+        check(self.spawns_per_epoch + self.race_spawns <= POOL_SIZE, "race_spawns",
+              f"at most {POOL_SIZE} - spawns_per_epoch spawns (the pool holds {POOL_SIZE})", self.race_spawns)
         check(self.eval_seeds >= 0, "eval_seeds", "a non-negative integer (0: off)", self.eval_seeds)
         check(self.checkpoint_every >= 0, "checkpoint_every", "a non-negative integer", self.checkpoint_every)
         check(self.resume is None or (isinstance(self.resume, (str, int)) and not isinstance(self.resume, bool)

@@ -38,7 +38,7 @@ from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
 from swarmlab.heldout import score_run
-from swarmlab.spawns import epoch_spawns
+from swarmlab.spawns import score_epoch
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -173,18 +173,16 @@ class Experiment:
                         t0 = time.perf_counter()
                         genomes = self.optimizer.ask()
                         t1 = time.perf_counter()
-                        spawns = epoch_spawns(self.configs["world"], self.epoch, int(cfg.seed),
-                                              int(cfg.spawns_per_epoch))
-                        result = self.evaluator.evaluate(self.episode, genomes, spawn_seeds=spawns)
+                        scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch)
                         t2 = time.perf_counter()
-                        self.optimizer.tell(genomes, result.fitness)
+                        self.optimizer.tell(genomes, scored.fitness)
                         t3 = time.perf_counter()
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
-                    extra = self.optimizer.epoch_stats()
+                    extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
                     times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                              "wall_seconds": self.wall_seconds()}
-                    record = _epoch_record(self.epoch, result.fitness, best_fitness, times, extra)
+                    record = _epoch_record(self.epoch, scored.fitness, best_fitness, times, extra)
                     history.write(json.dumps(record))
                     if self.logger is not None:
                         self.logger.log_epoch(self.epoch, record)

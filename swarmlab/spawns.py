@@ -1,24 +1,72 @@
-"""Training spawns per epoch.
+"""Training spawns per epoch, and the fitness an optimiser sees.
 
 By default (the paper's) every epoch trains on the fixed `world.spawn_seeds`. With
 `spawns_per_epoch = k > 0` each epoch adds k spawn seeds drawn without replacement from the
 pool `spawn_pool_start .. spawn_pool_start + spawn_pool_size - 1`; the draw depends only on
 (run seed, epoch), so a resumed run sees the same spawns. The pool starts at 1000 so the
 training spawns stay apart from the held-out spawns 1..100 of `swarmlab.evaluate`.
+
+Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is scored on the
+epoch's spawns, the q best are scored on r more spawns from the same pool (drawn apart from
+the epoch's), and their fitness becomes the mean over all their spawns. Only the candidates
+that could become elites pay for the extra spawns, so a network that mills on the training
+spawn alone loses its rank without the whole population paying r extra episodes each.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+POOL_START, POOL_SIZE = 1000, 1000
+_EPOCH_SALT, _RACE_SALT = 0x5BA1, 0x12ACE
 
-def epoch_spawns(base, epoch: int, seed: int, per_epoch: int = 0, pool_start: int = 1000,
-                 pool_size: int = 1000) -> list[int]:
+
+def _draw(exclude: list[int], k: int, salt: int, seed: int, epoch: int, pool_start: int, pool_size: int,
+          field: str) -> list[int]:
+    pool = [s for s in range(pool_start, pool_start + pool_size) if s not in exclude]
+    if k > len(pool):
+        raise ValueError(f"{field} = {k} exceeds the {len(pool)} spawns of the pool")
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(epoch), salt])))
+    return [pool[i] for i in sorted(rng.choice(len(pool), size=k, replace=False))]
+
+
+def epoch_spawns(base, epoch: int, seed: int, per_epoch: int = 0, pool_start: int = POOL_START,
+                 pool_size: int = POOL_SIZE) -> list[int]:
     """The spawn seeds of this epoch: base (a list, or a world config with spawn_seeds) plus the draw."""
     base = [int(s) for s in getattr(base, "spawn_seeds", base)]
     if per_epoch <= 0:
         return base
-    pool = [s for s in range(pool_start, pool_start + pool_size) if s not in base]
-    if per_epoch > len(pool):
-        raise ValueError(f"spawns_per_epoch = {per_epoch} exceeds the {len(pool)} spawns of the pool")
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(epoch), 0x5BA1])))
-    return base + [pool[i] for i in sorted(rng.choice(len(pool), size=per_epoch, replace=False))]
+    return base + _draw(base, per_epoch, _EPOCH_SALT, seed, epoch, pool_start, pool_size, "spawns_per_epoch")
+
+
+def race_spawns(spawns: list[int], epoch: int, seed: int, k: int, pool_start: int = POOL_START,
+                pool_size: int = POOL_SIZE) -> list[int]:
+    """The racing spawns of this epoch: k pool spawns outside the epoch's own `spawns`."""
+    return _draw(list(spawns), k, _RACE_SALT, seed, epoch, pool_start, pool_size, "race_spawns")
+
+
+class EpochScores(NamedTuple):
+    fitness: np.ndarray  # [C] what the optimiser is told
+    episodes: int  # simulated episodes this epoch (candidates x spawns, racing included)
+    spawns: list[int]  # the spawns every candidate was scored on
+    scores: np.ndarray  # [C, len(spawns)] the scores on them
+    raced: np.ndarray  # indices of the candidates also scored on the racing spawns
+
+
+def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
+    """Score one epoch's candidates as the run config asks (training spawns, then racing)."""
+    spawns = epoch_spawns(cfg.world, epoch, int(cfg.seed), int(cfg.get("spawns_per_epoch", 0)))
+    result = evaluator.evaluate(episode, genomes, spawn_seeds=spawns)
+    fitness = np.asarray(result.fitness, dtype=float)
+    episodes = len(genomes) * len(spawns)
+    top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
+    raced = np.zeros(0, np.int64)
+    if top > 0 and extra > 0:
+        raced = np.argsort(-fitness, kind="stable")[:top]
+        more = race_spawns(spawns, epoch, int(cfg.seed), extra)
+        second = evaluator.evaluate(episode, [genomes[i] for i in raced], spawn_seeds=more)
+        fitness = fitness.copy()
+        fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))
+        episodes += len(raced) * len(more)
+    return EpochScores(fitness, episodes, spawns, result.scores, raced)

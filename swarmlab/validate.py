@@ -97,7 +97,8 @@ def component_configs(cfg: DictConfig) -> dict[str, Any]:
 def check_run_values(cfg: DictConfig) -> None:
     from swarmlab.config import SwarmlabConfig
 
-    kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume")
+    kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume",
+                                      "spawns_per_epoch", "race_top", "race_spawns", "eval_seeds")
               if k in cfg}
     try:
         SwarmlabConfig(**kwargs)

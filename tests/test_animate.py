@@ -1,5 +1,9 @@
 """Animation and live viewer: frames, sizes, the network side panel against the episode."""
 import json
+import os
+import shutil
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import numpy as np
@@ -138,3 +142,34 @@ def test_animate_bad_input_one_line(tmp_path, capsys, shared_data_module):
             animate.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
         assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.animate: error: "), err
+
+
+@pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")), reason="needs Xvfb and xdotool")
+def test_viewer_in_a_real_window(tmp_path, shared_data_module):
+    """The viewer on a real (virtual) X display: a Tk window opens, takes keys and closes on q."""
+    read, write = os.pipe()
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1400x900x24"], pass_fds=(write,),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write)
+    try:
+        display = ":" + os.read(read, 16).decode().strip()
+        env = {**os.environ, "DISPLAY": display, "MPLBACKEND": "TkAgg"}
+        net = shared_data_module / "networks" / "authors_mill_7node.json"
+        view = subprocess.Popen([sys.executable, "-m", "swarmlab.viewer", f"genome={net}", "world.ticks=200",
+                                 "fitness.window=50"], env=env, cwd=tmp_path,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            found = subprocess.run(["xdotool", "search", "--sync", "--name", "Figure"], env=env, capture_output=True,
+                                   text=True, timeout=120)
+            window = found.stdout.split()[0]
+            for key in ("space", "Right", "plus", "Up", "q"):
+                subprocess.run(["xdotool", "key", "--window", window, key], env=env, check=True, timeout=30,
+                               capture_output=True)
+            out, _ = view.communicate(timeout=60)
+        finally:
+            view.kill()
+        assert view.returncode == 0, out
+        assert "no display" not in out and not list(tmp_path.iterdir())  # a window, not a file
+    finally:
+        xvfb.kill()
+        os.close(read)

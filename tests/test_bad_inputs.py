@@ -97,6 +97,9 @@ def _call(main, argv, capsys):
 CLI = [
     # top level
     ("epochs=0", "epochs", None, False),
+    ("race_top=-1", "race_top", None, False),
+    ("race_spawns=-2", "race_spawns", None, False),
+    ("race_spawns=999 spawns_per_epoch=2 race_top=2", "race_spawns", None, False),
     ("epochs=-3", "epochs", None, False),
     ("epochs=abc", "epochs", None, False),
     ("epochs=1.5", "epochs", None, False),

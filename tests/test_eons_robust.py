@@ -170,3 +170,34 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
     exp.run()
     assert seen == [epoch_spawns([0, 5], 0, 3, 2), epoch_spawns([0, 5], 1, 3, 2)]
     assert all(s[:2] == [0, 5] and len(s) == 4 for s in seen) and seen[0] != seen[1]
+
+
+def test_racing_rescores_the_best_on_more_spawns(tmp_path):
+    """race_top=3, race_spawns=2: the 3 best of the epoch get the mean over 1 + 2 spawns, the rest keep
+    their training score; the episode count is the honest total."""
+    from swarmlab import registry
+    from swarmlab.assembly import build_episode, component_configs, compose
+    from swarmlab.spawns import race_spawns, score_epoch
+
+    cfg = compose(["seed=4", "logger=none", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20",
+                   "race_top=3", "race_spawns=2"])
+    configs = component_configs(cfg)
+    episode = build_episode(configs)
+    evaluator = registry.evaluators.build(configs["evaluator"])
+    genomes = registry.optimizers.build(configs["optimizer"], controller=episode.controller, seed=4,
+                                        template=episode.controller).ask()
+    got = score_epoch(evaluator, episode, genomes, cfg, epoch=2)
+    base = episode.run(genomes, [0]).scores[:, 0]
+    more = race_spawns([0], 2, 4, 2)
+    assert len(more) == 2 and all(1000 <= s < 2000 for s in more) and more == race_spawns([0], 2, 4, 2)
+    assert more != race_spawns([0], 3, 4, 2)
+    top = np.argsort(-base, kind="stable")[:3]
+    assert sorted(got.raced) == sorted(top) and got.episodes == 6 * 1 + 3 * 2
+    full = episode.run([genomes[i] for i in top], [0, *more]).scores.mean(axis=1)
+    np.testing.assert_array_equal(got.fitness[top], full)
+    rest = np.setdiff1d(np.arange(6), top)
+    np.testing.assert_array_equal(got.fitness[rest], base[rest])
+    off = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+                                                            "world.ticks=40", "fitness.window=20"]), epoch=2)
+    np.testing.assert_array_equal(off.fitness, base)
+    assert off.episodes == 6 and len(off.raced) == 0
