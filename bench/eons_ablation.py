@@ -39,6 +39,7 @@ VARIANTS: dict[str, list[str]] = {
     "robust_rate3": ["experiment=snn_robust_rate3"],
     "race10x4": ["experiment=snn_robust", "race_top=10", "race_spawns=4"],
     "race10x9": ["experiment=snn_robust", "race_top=10", "race_spawns=9"],
+    "race10x9fixed": ["experiment=snn_robust", "race_top=10", "race_spawns=9", "race_fixed=true"],
 }
 
 

@@ -21,6 +21,7 @@ class SwarmlabConfig:
     spawns_per_epoch: int = 0  # extra training spawns drawn afresh each epoch (swarmlab/spawns.py); 0: none
     race_top: int = 0  # racing: the q best candidates of an epoch ... (swarmlab/spawns.py); 0: off
     race_spawns: int = 0  # ... are also scored on this many more pool spawns; 0: off
+    race_fixed: bool = False  # the same racing spawns every epoch (else drawn afresh per epoch)
     eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
     animate: bool = False  # render the best controller to animation.mp4 at the end
     verbose: bool = False  # let third-party INFO lines through to the terminal

@@ -7,10 +7,11 @@ pool `spawn_pool_start .. spawn_pool_start + spawn_pool_size - 1`; the draw depe
 training spawns stay apart from the held-out spawns 1..100 of `swarmlab.evaluate`.
 
 Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is scored on the
-epoch's spawns, the q best are scored on r more spawns from the same pool (drawn apart from
-the epoch's), and their fitness becomes the mean over all their spawns. Only the candidates
-that could become elites pay for the extra spawns, so a network that mills on the training
-spawn alone loses its rank without the whole population paying r extra episodes each.
+epoch's spawns, the q best are scored on r more spawns from the same pool (apart from the
+epoch's; drawn afresh each epoch, or the same every epoch with `race_fixed`), and their fitness
+becomes the mean over all their spawns. Only the candidates that could become elites pay for
+the extra spawns, so a network that mills on the training spawn alone loses its rank without
+the whole population paying r extra episodes each.
 """
 from __future__ import annotations
 
@@ -64,7 +65,8 @@ def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
     raced = np.zeros(0, np.int64)
     if top > 0 and extra > 0:
         raced = np.argsort(-fitness, kind="stable")[:top]
-        more = race_spawns(spawns, epoch, int(cfg.seed), extra)
+        # race_fixed: the same racing spawns every epoch (a fixed validation set, no lucky draws)
+        more = race_spawns(spawns, 0 if cfg.get("race_fixed", False) else epoch, int(cfg.seed), extra)
         second = evaluator.evaluate(episode, [genomes[i] for i in raced], spawn_seeds=more)
         fitness = fitness.copy()
         fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))

@@ -106,7 +106,7 @@ def check_run_values(cfg: DictConfig) -> None:
         raise
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
-    for key in ("progress", "figures"):
+    for key in ("progress", "figures", "race_fixed"):
         if key in cfg and not isinstance(cfg.get(key), bool):
             raise ConfigError(f"{key}: expected true or false, got {cfg.get(key)!r}")
 

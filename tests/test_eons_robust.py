@@ -2,6 +2,7 @@
 paper's run kept exactly as it was."""
 import math
 import pickle
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -201,3 +202,26 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
                                                             "world.ticks=40", "fitness.window=20"]), epoch=2)
     np.testing.assert_array_equal(off.fitness, base)
     assert off.episodes == 6 and len(off.raced) == 0
+
+
+def test_fixed_racing_spawns_stay_the_same():
+    from swarmlab.assembly import compose
+    from swarmlab.spawns import race_spawns, score_epoch
+
+    class Spy:
+        def __init__(self):
+            self.seen = []
+
+        def evaluate(self, episode, genomes, spawn_seeds=None, record=False):
+            self.seen.append(list(spawn_seeds))
+            n = len(genomes)
+            return SimpleNamespace(fitness=np.arange(n, dtype=float), scores=np.arange(n, dtype=float)[:, None]
+                                   * np.ones((1, len(spawn_seeds))))
+
+    for fixed, same in ((True, True), (False, False)):
+        cfg = compose(["seed=1", "logger=none", "race_top=2", "race_spawns=3", f"race_fixed={str(fixed).lower()}"])
+        spy = Spy()
+        for epoch in (0, 1, 2):
+            score_epoch(spy, None, [0, 1, 2, 3], cfg, epoch)
+        races = spy.seen[1::2]
+        assert (races[0] == races[1] == races[2]) is same and races[0] == race_spawns([0], 0, 1, 3)
