@@ -246,12 +246,21 @@ class Experiment:
         except Exception as exc:  # figures are a convenience: never lose a finished run over them
             warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
+    def episodes_simulated(self) -> int:
+        """Training episodes of the whole run (candidates x spawns, racing included), from the history."""
+        total = 0
+        with open(self.history_path) as f:
+            for line in f:
+                total += int(json.loads(line).get("episodes", 0))
+        return total
+
     def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
         genome, fitness = self.optimizer.best
         summary = {
             "best_fitness": float(fitness),
             "best_genome": self.episode.controller.genome_to_json(genome),
             "epochs": self.epoch,
+            "episodes": self.episodes_simulated(),
             "stop_reason": stop_reason,
             "wall_seconds": round(self.wall_seconds(), 3),
             "seed": int(self.cfg.seed),
