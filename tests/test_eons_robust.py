@@ -11,6 +11,7 @@ from swarmlab.errors import ConfigError
 from swarmlab.optimizers.eons import (
     EONS,
     EONSConfig,
+    mutate,
     genotype_key,
     new_generator,
     next_population,
@@ -135,7 +136,7 @@ def test_distinct_elites_skip_copies():
 
 
 @pytest.mark.parametrize("kw", [{"restart_patience": -1}, {"restart_keep": 101}, {"share_exponent": -0.5},
-                                {"restart_min_delta": math.nan}])
+                                {"restart_min_delta": math.nan}, {"param_step": -0.1}, {"param_step": math.inf}])
 def test_new_options_are_checked(kw):
     with pytest.raises(ConfigError):
         EONSConfig(**kw)
@@ -225,3 +226,28 @@ def test_fixed_racing_spawns_stay_the_same():
             score_epoch(spy, None, [0, 1, 2, 3], cfg, epoch)
         races = spy.seen[1::2]
         assert (races[0] == races[1] == races[2]) is same and races[0] == race_spawns([0], 0, 1, 3)
+
+
+def test_param_steps_move_a_property_a_little():
+    """param_step=0.02: a weight / delay / threshold mutation moves by a few units within range;
+    param_step=0 redraws over the whole range (the paper's)."""
+    only_params = dict(add_node_rate=0, delete_node_rate=0, add_edge_rate=0, delete_edge_rate=0)
+    for step, small in ((0.02, True), (0.0, False)):
+        cfg = EONSConfig(param_step=step, **only_params)
+        net, rng = random_network(TEMPLATE, new_generator(5), cfg), new_generator(6)
+        moves = []
+        for _ in range(400):
+            before = ({i: list(v) for i, v in net.nodes.items()}, {k: list(v) for k, v in net.edges.items()})
+            mutate(net, rng, cfg)
+            for old, new in ((before[0], net.nodes), (before[1], net.edges)):
+                for key, vals in new.items():
+                    moves += [abs(a - b) for a, b in zip(vals, old[key]) if a != b]
+        assert len(moves) > 300
+        if small:
+            assert max(moves) <= 30 and np.median(moves) <= 6  # sd 0.02 x 254 = 5.1 for weights
+        else:
+            assert np.median(moves) > 20
+        for thr, _, _ in net.nodes.values():
+            assert 0 <= thr <= 127
+        for w, d in net.edges.values():
+            assert -127 <= w <= 127 and 0 <= d <= 255

@@ -115,6 +115,10 @@ class EONSConfig:
     #   parameters); scores are circliness-like (>= 0). 0: the paper's plain tournament on score.
     share_exponent: float = 0.0
     distinct_elites: bool = False  # elites are the num_best best *distinct* networks (copies skipped)
+    # parameter steps: a neuron or synapse property mutation moves the value by a rounded normal
+    #   step of sd param_step x (its range) (at least 1, kept in range) instead of redrawing it
+    #   over the whole range; small steps polish a network that already mills. 0: redraw.
+    param_step: float = 0.0
 
     def __post_init__(self) -> None:
         def whole(v: Any) -> bool:
@@ -155,7 +159,7 @@ class EONSConfig:
               "optimizer.penalty", "[per neuron, per synapse], two finite numbers >= 0", pen)
         check(self.num_best <= self.population_size, "optimizer.num_best",
               f"at most optimizer.population_size = {self.population_size}", self.num_best)
-        for f in ("restart_min_delta", "share_exponent"):
+        for f in ("restart_min_delta", "share_exponent", "param_step"):
             v = getattr(self, f)
             check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
                   f"optimizer.{f}", "a finite number >= 0", v)
@@ -189,6 +193,17 @@ def new_generator(seed: int) -> np.random.Generator:
 def _randint(rng: np.random.Generator, lo: int, hi: int) -> int:
     """Uniform integer in [lo, hi] (inclusive)."""
     return lo + min(int(rng.random() * (hi - lo + 1)), hi - lo)
+
+
+def _new_value(rng: np.random.Generator, value, bounds, step: float) -> int:
+    """A mutated property: redrawn over its range (step 0, the paper's), or stepped from value."""
+    lo, hi = bounds
+    if step <= 0 or hi <= lo:
+        return _randint(rng, lo, hi)
+    d = int(round(rng.normal(0.0, step * (hi - lo))))
+    if d == 0:
+        d = 1 if rng.random() < 0.5 else -1
+    return int(min(max(int(value) + d, lo), hi))
 
 
 def _index(rng: np.random.Generator, n: int) -> int:
@@ -337,7 +352,8 @@ def mutate(net: Network, rng: np.random.Generator, cfg: EONSConfig,
         ids = list(net.nodes)
         nid = ids[_index(rng, len(ids))]
         prop = _weighted(rng, list(w), list(w.values()))
-        net.nodes[nid][NODE_PROPS.index(prop)] = _randint(rng, *params.node_ranges()[prop])
+        k = NODE_PROPS.index(prop)
+        net.nodes[nid][k] = _new_value(rng, net.nodes[nid][k], params.node_ranges()[prop], cfg.param_step)
     elif kind == "edge_param":
         w = cfg.edge_weights
         if not net.edges or not any(v > 0 for v in w.values()):
@@ -345,7 +361,8 @@ def mutate(net: Network, rng: np.random.Generator, cfg: EONSConfig,
         keys = list(net.edges)
         key = keys[_index(rng, len(keys))]
         prop = _weighted(rng, list(w), list(w.values()))
-        net.edges[key][EDGE_PROPS.index(prop)] = _randint(rng, *params.edge_ranges()[prop])
+        k = EDGE_PROPS.index(prop)
+        net.edges[key][k] = _new_value(rng, net.edges[key][k], params.edge_ranges()[prop], cfg.param_step)
     return kind
 
 
