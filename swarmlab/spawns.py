@@ -9,7 +9,7 @@ training spawns stay apart from the held-out spawns 1..100 of `swarmlab.evaluate
 Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is scored on the
 epoch's spawns, the q best are scored on r more spawns from the same pool (apart from the
 epoch's; drawn afresh each epoch, or the same every epoch with `race_fixed`), and their fitness
-becomes the mean over all their spawns. Only the candidates that could become elites pay for
+becomes the mean over all their spawns; the others rank below them. Only the candidates that could become elites pay for
 the extra spawns, so a network that mills on the training spawn alone loses its rank without
 the whole population paying r extra episodes each.
 """
@@ -70,5 +70,11 @@ def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
         second = evaluator.evaluate(episode, [genomes[i] for i in raced], spawn_seeds=more)
         fitness = fitness.copy()
         fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))
+        # An unraced candidate never outranks a raced one (else an elite, or the run's best, could be a
+        # network never scored beyond the training spawns): the unraced scores shift down together,
+        # their order kept, until the best of them ties the worst raced fitness.
+        rest = np.setdiff1d(np.arange(len(genomes)), raced)
+        if len(rest):
+            fitness[rest] -= max(0.0, fitness[rest].max() - fitness[raced].min())
         episodes += len(raced) * len(more)
     return EpochScores(fitness, episodes, spawns, result.scores, raced)

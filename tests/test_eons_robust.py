@@ -198,7 +198,10 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
     full = episode.run([genomes[i] for i in top], [0, *more]).scores.mean(axis=1)
     np.testing.assert_array_equal(got.fitness[top], full)
     rest = np.setdiff1d(np.arange(6), top)
-    np.testing.assert_array_equal(got.fitness[rest], base[rest])
+    shift = max(0.0, base[rest].max() - full.min())  # the unraced rank below every raced candidate
+    np.testing.assert_allclose(got.fitness[rest], base[rest] - shift, rtol=0, atol=1e-15)
+    assert got.fitness[rest].max() <= got.fitness[top].min()
+    assert shift > 0  # this draw has an unraced candidate scoring above a raced one's mean
     off = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
                                                             "world.ticks=40", "fitness.window=20"]), epoch=2)
     np.testing.assert_array_equal(off.fitness, base)
