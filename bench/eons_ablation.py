@@ -32,14 +32,25 @@ sys.path.insert(0, str(ROOT))
 TARGET = 0.9877  # symbolic controller (CMA-ES, paper settings) on training spawn 0
 BUDGET = 30_000  # 3 x (100 candidates x 1 spawn x 100 epochs)
 
+RESTART = ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"]
 VARIANTS: dict[str, list[str]] = {
     "paper": ["experiment=paper_snn"],
     "paper_rate3": ["experiment=ablation_rate3"],
+    # restarts alone (the first snn_robust)
+    "restart20": ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"],
+    "restart20_rate3": ["experiment=ablation_rate3", "optimizer.restart_patience=20",
+                        "optimizer.restart_min_delta=1e-3"],
+    # restarts + racing the 10 best on 4 or 9 more spawns, drawn afresh each epoch or fixed
+    "race10x4": [*RESTART, "race_top=10", "race_spawns=4"],
+    "race10x9": [*RESTART, "race_top=10", "race_spawns=9"],
+    "race10x9fixed": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true"],
+    # + parameter steps instead of redraws, and restarts only below 1e-4 of progress in 20 epochs
+    "race10x9fixed_polish": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true",
+                             "optimizer.param_step=0.02", "optimizer.restart_min_delta=1e-4"],
+    # racing only networks that already score 0.95 on spawn 0
+    "race10x9fixed_min95": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95"],
     "robust": ["experiment=snn_robust"],
     "robust_rate3": ["experiment=snn_robust_rate3"],
-    "race10x4": ["experiment=snn_robust", "race_top=10", "race_spawns=4"],
-    "race10x9": ["experiment=snn_robust", "race_top=10", "race_spawns=9"],
-    "race10x9fixed": ["experiment=snn_robust", "race_top=10", "race_spawns=9", "race_fixed=true"],
 }
 
 
@@ -77,6 +88,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
     while epoch < int(cfg.epochs):
         genomes = opt.ask()
         spawns = epoch_spawns(world, epoch, seed, int(cfg.spawns_per_epoch))
+        # the most this epoch can cost (racing may score fewer)
         cost = len(genomes) * len(spawns) + int(cfg.race_spawns) * min(int(cfg.race_top), len(genomes))
         if episodes + cost > budget:
             break
@@ -115,7 +127,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
 
 def table(out_dir: Path) -> str:
     rows = [("| variant | target on spawn 0 | seeds reaching it | median episodes to reach | per seed: episodes (epochs), "
-             "or the best spawn-0 score | held-out mean |"), "|---|---|---|---|---|---|"]
+             "or the best spawn-0 score [result network: spawn 0 / held-out] | held-out mean |"), "|---|---|---|---|---|---|"]
     for path in sorted(out_dir.glob("*.jsonl")):
         runs = {}
         for line in path.read_text().splitlines():
@@ -132,9 +144,12 @@ def table(out_dir: Path) -> str:
         for s in sorted(runs):
             r = runs[s]
             if r["reached"]:
-                cells.append(f"s{s}: {r['reached']['episodes']:,} ({r['reached']['epoch']})")
+                cell = f"s{s}: {r['reached']['episodes']:,} ({r['reached']['epoch']})"
             else:
-                cells.append(f"s{s}: - ({r['best_spawn0']:.4f})")
+                cell = f"s{s}: - ({r['best_spawn0']:.4f})"
+            if "heldout_mean" in r:  # the run's result network: spawn 0 / held-out mean
+                cell += f" [{r['best_network_spawn0']:.4f} / {r['heldout_mean']:.4f}]"
+            cells.append(cell)
         ho = [r["heldout_mean"] for r in runs.values() if "heldout_mean" in r]
         ho_s = f"{np.mean(ho):.4f}" if ho else ""
         target = next(iter(runs.values()))["target"]

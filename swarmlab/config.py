@@ -1,6 +1,7 @@
 """The top-level config schema and the set-up shared by every entry point."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +22,7 @@ class SwarmlabConfig:
     spawns_per_epoch: int = 0  # extra training spawns drawn afresh each epoch (swarmlab/spawns.py); 0: none
     race_top: int = 0  # racing: the q best candidates of an epoch ... (swarmlab/spawns.py); 0: off
     race_spawns: int = 0  # ... are also scored on this many more pool spawns; 0: off
+    race_min: float = 0.0  # only candidates scoring at least this on the training spawns are raced
     race_fixed: bool = False  # the same racing spawns every epoch (else drawn afresh per epoch)
     eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
     animate: bool = False  # render the best controller to animation.mp4 at the end
@@ -42,6 +44,8 @@ class SwarmlabConfig:
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
         check(self.race_top >= 0, "race_top", "a non-negative integer (0: off)", self.race_top)
+        check(isinstance(self.race_min, (int, float)) and math.isfinite(self.race_min), "race_min", "a finite number",
+              self.race_min)
         check(self.race_spawns >= 0, "race_spawns", "a non-negative integer (0: off)", self.race_spawns)
         from swarmlab.spawns import POOL_SIZE
 

@@ -9,7 +9,8 @@ training spawns stay apart from the held-out spawns 1..100 of `swarmlab.evaluate
 Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is scored on the
 epoch's spawns, the q best are scored on r more spawns from the same pool (apart from the
 epoch's; drawn afresh each epoch, or the same every epoch with `race_fixed`), and their fitness
-becomes the mean over all their spawns; the others rank below them. Only the candidates that could become elites pay for
+becomes the mean over all their spawns; the others rank below them. With `race_min` only those
+of the q that score at least race_min on the epoch's spawns are raced. Only the candidates that could become elites pay for
 the extra spawns, so a network that mills on the training spawn alone loses its rank without
 the whole population paying r extra episodes each.
 """
@@ -59,16 +60,18 @@ def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
     """Score one epoch's candidates as the run config asks (training spawns, then racing)."""
     spawns = epoch_spawns(cfg.world, epoch, int(cfg.seed), int(cfg.get("spawns_per_epoch", 0)))
     result = evaluator.evaluate(episode, genomes, spawn_seeds=spawns)
-    fitness = np.asarray(result.fitness, dtype=float)
+    fitness = np.asarray(result.fitness, dtype=float).copy()
     episodes = len(genomes) * len(spawns)
     top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
     raced = np.zeros(0, np.int64)
     if top > 0 and extra > 0:
         raced = np.argsort(-fitness, kind="stable")[:top]
+        # race_min: a population that does not mill yet pays nothing for racing
+        raced = raced[fitness[raced] >= float(cfg.get("race_min", 0.0))]
+    if len(raced):
         # race_fixed: the same racing spawns every epoch (a fixed validation set, no lucky draws)
         more = race_spawns(spawns, 0 if cfg.get("race_fixed", False) else epoch, int(cfg.seed), extra)
         second = evaluator.evaluate(episode, [genomes[i] for i in raced], spawn_seeds=more)
-        fitness = fitness.copy()
         fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))
         # An unraced candidate never outranks a raced one (else an elite, or the run's best, could be a
         # network never scored beyond the training spawns): the unraced scores shift down together,

@@ -99,6 +99,7 @@ CLI = [
     ("epochs=0", "epochs", None, False),
     ("race_top=-1", "race_top", None, False),
     ("race_fixed=maybe", "race_fixed", None, False),
+    ("race_min=nan", "race_min", None, False),
     ("race_spawns=-2", "race_spawns", None, False),
     ("race_spawns=999 spawns_per_epoch=2 race_top=2", "race_spawns", None, False),
     ("epochs=-3", "epochs", None, False),

@@ -206,6 +206,16 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
                                                             "world.ticks=40", "fitness.window=20"]), epoch=2)
     np.testing.assert_array_equal(off.fitness, base)
     assert off.episodes == 6 and len(off.raced) == 0
+    cut = float(np.sort(base)[-2])  # race_min: only the two scoring at least this are raced
+    two = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+                                                            "world.ticks=40", "fitness.window=20", "race_top=3",
+                                                            "race_spawns=2", f"race_min={cut!r}"]), epoch=2)
+    assert sorted(two.raced) == sorted(top[:2]) and two.episodes == 6 + 2 * 2
+    none = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+                                                             "world.ticks=40", "fitness.window=20", "race_top=3",
+                                                             "race_spawns=2", "race_min=2.0"]), epoch=2)
+    np.testing.assert_array_equal(none.fitness, base)
+    assert none.episodes == 6
 
 
 def test_fixed_racing_spawns_stay_the_same():
