@@ -105,13 +105,15 @@ class Experiment:
         self.run_dir = Path(run_dir)
         self.configs = component_configs(cfg)  # validation happens here, before any compute
         check_compatible(self.configs)
-        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
         self.episode = build_episode(self.configs)
         self.evaluator = registry.evaluators.build(self.configs["evaluator"])
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
             output_dir=self.run_dir, template=self.episode.controller,
         )
+        # last: its store opens in a thread, which must not import alongside the optimiser's
+        # guarded import (swarmlab.optimizers.cmaes.import_cma)
+        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
         self.history_path = self.run_dir / rundir.HISTORY
         self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
         self.epoch = 0

@@ -229,11 +229,12 @@ class MlflowLogger(Logger):
         return retry(fn, *args, seconds=self.cfg.lock_seconds, **kwargs)
 
     def start(self, cfg: DictConfig, run_dir: Path, configs: dict, run_id: str | None = None) -> str:
+        client = self.client  # first: importing MLflow here while the thread imports it can deadlock or fail
         from mlflow.entities import Param
         from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
         run_dir = Path(run_dir).absolute()
-        exp_id = experiment_id(self.client, self.cfg)
+        exp_id = experiment_id(client, self.cfg)
         self.mark_orphans(exp_id, run_dir, keep=run_id)
         if run_id and not self._exists(run_id):
             run_id = None  # the checkpoint's run is not in this store: record the rest as a new run

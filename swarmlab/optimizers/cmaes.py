@@ -6,6 +6,8 @@ loop does not know which optimiser it drives. pycma minimises, so it is told -fi
 from __future__ import annotations
 
 import pickle
+import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,12 +44,34 @@ def pycma_seed(seed: int) -> int:
     return int(np.random.SeedSequence(seed).generate_state(1)[0] % (2**31 - 2)) + 1
 
 
+def import_cma():
+    """pycma, without two imports it makes at import time for parts swarmlab never uses:
+    scipy.stats (a surrogate model's rank correlation, for which pycma has its own
+    fallback) and matplotlib.pyplot (the interactive shortcuts of `cma.s`). They are most
+    of the seconds `import cma` takes; later imports of either in this process are not
+    affected."""
+    if "cma" in sys.modules:
+        return sys.modules["cma"]
+    blocked = [m for m in ("scipy.stats", "matplotlib") if m not in sys.modules]
+    for m in blocked:
+        sys.modules[m] = None  # an ImportError, which pycma catches
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # cma.s: "Could not import matplotlib.pyplot"
+            import cma
+    finally:
+        for m in blocked:
+            if m in sys.modules and sys.modules[m] is None:
+                del sys.modules[m]
+    return cma
+
+
 @optimizers.register("cmaes", CMAESConfig)
 class CMAES(Optimizer):
     genome_kind = "vector"
 
     def __init__(self, cfg: CMAESConfig, controller, seed: int, output_dir: Path | None = None, **_):
-        import cma  # slow import (scipy, matplotlib): only when used
+        cma = import_cma()  # only when used
 
         self.cfg = cfg
         self.n_genes = controller.n_genes
