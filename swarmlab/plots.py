@@ -17,14 +17,21 @@ import numpy as np
 from swarmlab import rundir
 
 
-def _pyplot():
-    import matplotlib
+def _figure(figsize, **subplots):
+    """A figure drawn with Agg and its axes, through matplotlib's object API: pyplot (its
+    import alone is about a second) is not needed to write a file."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    if matplotlib.get_backend().lower() not in ("agg", "svg", "pdf"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(**subplots)
 
-    return plt
+
+def _save(fig, out: Path, **margins) -> None:
+    # fixed margins: tight_layout draws the whole figure once more only to measure it
+    fig.subplots_adjust(**margins)
+    fig.savefig(out, dpi=120)
 
 
 def read_history(run_dir: Path) -> list[dict]:
@@ -51,15 +58,15 @@ def running_fitness(fitness, series: np.ndarray) -> np.ndarray:
 def plot_fitness(history: list[dict], out: Path, label: str = "fitness", title: str | None = None) -> Path:
     """Every population fitness per epoch (dots), mean, best of epoch and best so far; a second
     panel zooms on the top band where runs differ."""
-    plt = _pyplot()
-    fig, (ax, zx) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
+    fig, (ax, zx) = _figure((7.5, 6.5), nrows=2, ncols=1, sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
     epochs = np.array([h["epoch"] for h in history])
     best = np.array([h["best"] for h in history])
     so_far = np.array([h["best_so_far"] for h in history])
+    # every population fitness as one scatter per panel (one per epoch is thousands of artists)
+    dots_x = np.concatenate([np.full(len(h["fitness"]), h["epoch"]) for h in history])
+    dots_y = np.concatenate([np.asarray(h["fitness"], dtype=float) for h in history])
     for a in (ax, zx):
-        for h in history:
-            f = np.asarray(h["fitness"])
-            a.scatter(np.full(f.shape, h["epoch"]), f, s=4, alpha=0.2, color="tab:blue", lw=0, zorder=1)
+        a.scatter(dots_x, dots_y, s=4, alpha=0.2, color="tab:blue", lw=0, zorder=1)
         a.step(epochs, so_far, where="post", color="0.35", lw=2.5, alpha=0.5, label="best so far", zorder=2)
         a.plot(epochs, best, color="tab:green", lw=1.0, marker="o", ms=2.5, label="best of epoch", zorder=3)
     ax.plot(epochs, [h["mean"] for h in history], color="tab:orange", lw=1.0, label="mean", zorder=3)
@@ -69,9 +76,7 @@ def plot_fitness(history: list[dict], out: Path, label: str = "fitness", title: 
     ax.set(ylabel=label, ylim=(0, 1.02), title=title or "population fitness per epoch")
     zx.set(xlabel="epoch", ylabel=f"{label} (top band)", ylim=zoom_limits(best))
     ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(fig, out, left=0.1, right=0.97, bottom=0.08, top=0.93, hspace=0.08)
     return out
 
 
@@ -80,8 +85,7 @@ def plot_network_size(history: list[dict], out: Path, title: str | None = None) 
         return None
     from matplotlib.ticker import MaxNLocator
 
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig, ax = _figure((7, 3))
     epochs = [h["epoch"] for h in history]
     ax.plot(epochs, [h["best_neurons"] for h in history], label="neurons")
     ax.plot(epochs, [h["best_synapses"] for h in history], label="synapses")
@@ -89,9 +93,7 @@ def plot_network_size(history: list[dict], out: Path, title: str | None = None) 
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, min_n_ticks=1))
     ax.set(xlabel="epoch", ylabel="count", title=title or "size of the epoch's best network")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(fig, out, left=0.1, right=0.97, bottom=0.16, top=0.88)
     return out
 
 
@@ -99,17 +101,17 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
     """Trajectories (one labelled colour per agent, start as a ring, final bodies with heading
     and a green whisker where the sensor sees something) beside the per-tick features, the
     fraction of sensors on and the running fitness."""
+    import matplotlib
     from matplotlib.patches import Circle
 
-    plt = _pyplot()
     res = episode.run([genome], spawn_seeds=[spawn_seed], record=True)
     traj = res.trajectory[0, 0]  # [T, N, 4]
     series = res.series[0, 0]
     n = traj.shape[1]
     radius = float(episode.world.radius)
     label = episode.fitness.label
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5), gridspec_kw={"width_ratios": [1, 1.3]})
-    colors = plt.get_cmap("tab10" if n <= 10 else "turbo")(np.linspace(0, 1, n) if n > 10 else np.arange(n))
+    fig, (ax, bx) = _figure((12, 5), nrows=1, ncols=2, gridspec_kw={"width_ratios": [1, 1.3]})
+    colors = matplotlib.colormaps.get_cmap("tab10" if n <= 10 else "turbo")(np.linspace(0, 1, n) if n > 10 else np.arange(n))
     reach = max(radius * 4, 0.12)
     for i in range(n):
         ax.plot(traj[:, i, 0], traj[:, i, 1], lw=0.7, alpha=0.55, color=colors[i], label=f"agent {i}", zorder=1)
@@ -140,9 +142,7 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
         bx.axvspan(series.shape[0] - window, series.shape[0], color="grey", alpha=0.15, label="fitness window")
     bx.set(xlabel="tick", title=f"per-tick features; {label} {res.scores[0, 0]:.4f}")
     bx.legend(fontsize=8, loc="center right")
-    fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    _save(fig, out, left=0.06, right=0.98, bottom=0.1, top=0.88, wspace=0.15)
     return out
 
 
