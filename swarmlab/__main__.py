@@ -191,7 +191,7 @@ def precompose(argv: list[str]) -> None:
             raise ConfigError(one_line(exc)) from None
         check_writable(key, directory)
         if not multirun:
-            jobs = [overrides]
+            jobs = [None]  # the one job is the config composed above: no second composition
         else:
             basic = "BasicSweeper" in str(base.hydra.sweeper.get("_target_", ""))
             params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
@@ -199,7 +199,7 @@ def precompose(argv: list[str]) -> None:
         for k, job in enumerate(jobs):
             where = f"job {k} ({' '.join(job)}): " if len(jobs) > 1 else ""
             try:
-                validate_job(compose("config", overrides=job, return_hydra_config=True))
+                validate_job(base if job is None else compose("config", overrides=job, return_hydra_config=True))
             except ConfigError as exc:
                 raise ConfigError(f"{where}{exc}") from None
             except Exception as exc:
