@@ -264,5 +264,26 @@ def main(argv: list[str] | None = None) -> None:
     hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
 
 
+def exit_fast(code: int = 0) -> None:
+    """Exit without tearing the interpreter down module by module (with MLflow, pandas and numba
+    loaded that takes about a second): atexit handlers still run and the standard streams are
+    flushed; every output file is closed and every store write committed by now. Threads other
+    than daemons get the normal exit, which waits for them."""
+    import atexit
+    import os
+    import threading
+
+    if any(t is not threading.main_thread() and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
     main()
+    exit_fast(0)
