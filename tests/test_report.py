@@ -172,23 +172,20 @@ def test_per_run_figures(sweep):
     run = assembly.load_run(dirs[2])  # an SNN run
     made = plots.write_figures(run.run_dir, run.episode, run.genome, 0)
     assert {p.name for p in made} == {"fitness.png", "network_size.png", "episode.png"}
-    import matplotlib.pyplot as plt
-
     history = plots.read_history(run.run_dir)
     captured = {}
-    real_close = plt.close
+    real_save = plots._save
     try:
-        plt.close = lambda fig=None: captured.setdefault("fig", fig)
+        plots._save = lambda fig, out, **margins: (captured.setdefault("fig", fig), real_save(fig, out, **margins))
         plots.plot_fitness(history, run.run_dir / "figures" / "f.png", label="circliness", title="paper_snn/s0")
     finally:
-        plt.close = real_close
+        plots._save = real_save
     top, zoom = captured["fig"].axes
     assert top.get_ylabel() == "circliness" and "paper_snn/s0" in top.get_title()
     labels = [line.get_label() for line in top.lines]
     # best of epoch drawn above best so far (later = on top)
     assert labels.index("best of epoch") > labels.index("best so far")
     assert zoom.get_ylim()[0] > 0  # the top band, not 0..1
-    real_close(captured["fig"])
 
 
 def test_run_names_say_what_a_run_is():
