@@ -37,20 +37,19 @@ idx   field           dtype / shape     meaning
 ====  ==============  ================  ====================================================
 0     charge          int64[A, M]       stored (not yet leaked) charge
 1     last_event      int64[A, M]       cycle of the last incoming event, -1 = never
-2     ring_weight     int64[A, R, M]    events due at cycle t (slot t & (R-1)) for neuron m:
-                                        0 = none, else EVENT_BIAS + summed weight
-3     ring_targets    uint32[A, R, M]   the neurons with an event in that slot (ring_count of them)
-4     ring_count      int64[A, R]
-5     candidates      uint32[A, M]      neurons over threshold after the latest cycle's events:
+2     ring_weight     int64[A, R, M]    summed weight of the events due at cycle t (slot t & (R-1))
+                                        for neuron m
+3     ring_bits       uint64[A, R, W]   bit m of word m >> 6: neuron m has an event in that slot
+                                        (W = ceil(M / 64) words)
+4     queued          uint64[A, W]      neurons over threshold after the latest cycle's events:
                                         Caspian's queued neurons, which fire in the next cycle
-6     n_candidates    int64[A]
-7     now             int64[A]          the next cycle to simulate
+5     now             int64[A]          the next cycle to simulate
 ====  ==============  ================  ====================================================
 
 ``R`` (``ring_size``) is the smallest power of two (>= 16) above ``max(max_delay[c],
 MAX_INPUT_OFFSET)``: every pending event and input then lies within one turn of the ring.  Per
-cycle the work is proportional to the fires and events of that cycle (slot target lists, no scan
-over all neurons).
+cycle the work is proportional to the fires and events of that cycle (set bits of a slot's words,
+no scan over all neurons).
 
 njit entry points (plain functions, no allocation in the last two; safe inside ``prange``):
 ``new_state(net, c, n_agents)``, ``apply_spike(net, c, state, a, input_index, offset, charge)``,
@@ -63,6 +62,7 @@ from typing import NamedTuple, Sequence
 
 import numba as nb
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from .network import Network
 
@@ -91,9 +91,6 @@ MAX_INPUT_OFFSET = 255  # latest cycle (relative to now) apply_spike may target
 ENCODER_CHARGE = 255  # int(1.0 * 255): the charge of a normalised input spike of value 1
 INT16_MIN = -32768
 INT16_MAX = 32767
-# A pending event sum is stored as EVENT_BIAS + sum, so 0 means "no event" even when weights
-# cancel (|sum| stays far below the bias).
-EVENT_BIAS = 1 << 40
 
 
 class NetArrays(NamedTuple):
@@ -117,10 +114,8 @@ class State(NamedTuple):
     charge: np.ndarray
     last_event: np.ndarray
     ring_weight: np.ndarray
-    ring_targets: np.ndarray
-    ring_count: np.ndarray
-    candidates: np.ndarray
-    n_candidates: np.ndarray
+    ring_bits: np.ndarray
+    queued: np.ndarray
     now: np.ndarray
 
 
@@ -211,15 +206,14 @@ def new_state(net, c, n_agents):
 
     Sized for network c itself (its own neurons, its own delays), not for the batch's largest."""
     M = max(1, net.n_nodes[c])
+    W = (M + 63) >> 6
     R = ring_size(net.max_delay[c])
     return State(
         np.zeros((n_agents, M), np.int64),
         np.full((n_agents, M), -1, np.int64),
         np.zeros((n_agents, R, M), np.int64),
-        np.zeros((n_agents, R, M), np.uint32),
-        np.zeros((n_agents, R), np.int64),
-        np.zeros((n_agents, M), np.uint32),
-        np.zeros(n_agents, np.int64),
+        np.zeros((n_agents, R, W), np.uint64),
+        np.zeros((n_agents, W), np.uint64),
         np.zeros(n_agents, np.int64),
     )
 
@@ -230,8 +224,8 @@ def reset_state(state, a):
     state.charge[a, :] = 0
     state.last_event[a, :] = -1
     state.ring_weight[a, :, :] = 0
-    state.ring_count[a, :] = 0
-    state.n_candidates[a] = 0
+    state.ring_bits[a, :, :] = 0
+    state.queued[a, :] = 0
     state.now[a] = 0
 
 
@@ -241,15 +235,11 @@ def _schedule(state, a, slot, m, w):
     # clamps) a neuron once, at its first event of the cycle, then adds each weight; the fire
     # check happens only in the next cycle's fire phase, on the final charge.  A neuron queued on
     # the way (over, then back under) does not fire, and a final charge over threshold implies it
-    # was queued, so only the sum matters.  The bias marks "has an event" even for a sum of 0
-    # (weight-0 events still refresh, i.e. leak, the neuron).
-    acc = state.ring_weight[a, slot, m]
-    if acc == 0:
-        k = state.ring_count[a, slot]
-        state.ring_targets[a, slot, k] = m
-        state.ring_count[a, slot] = k + 1
-        acc = EVENT_BIAS
-    state.ring_weight[a, slot, m] = acc + w
+    # was queued, so only the sum matters.  The slot's bit marks "has an event" even for a sum of
+    # 0 (weight-0 events still refresh, i.e. leak, the neuron).  Setting a bit is branch free,
+    # unlike appending to a list of targets.
+    state.ring_bits[a, slot, m >> np.uint64(6)] |= np.uint64(1) << (m & np.uint64(63))
+    state.ring_weight[a, slot, m] += w
 
 
 @nb.njit(cache=True)
@@ -273,78 +263,78 @@ def _leak(charge, gap, leak, x86_wrap):
 
 
 @nb.njit(cache=True)
-def _cycle(net, c, state, a, t, nc, counts, x86_wrap):
-    """Cycle t of agent a; nc neurons were queued in cycle t-1.  Returns the number queued now.
-
-    Output fires are added to counts.  Full arrays are indexed directly (per-agent views would
-    cost reference counting per call), and loaded indices are cast to unsigned, which spares
-    numba's negative-index wraparound.
-    """
-    mask = state.ring_count.shape[1] - 1
-    # 1. Fire phase.  Every queued neuron is still over threshold: it was queued on its final
-    # charge of cycle t-1 (each neuron is processed once a cycle) and nothing changed it since.
-    for k in range(nc):
-        m = state.candidates[a, k]
-        state.charge[a, m] = 0
-        o = net.out_index[c, m]
-        if o >= 0:
-            counts[np.uint64(o)] += 1
-        base = t + net.axon_delay[c, m]
-        for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + 1]):
-            _schedule(
-                state, a, np.uint64((base + net.edge_delay[c, e]) & mask), np.uint32(net.edge_dst[c, e]),
-                net.edge_weight[c, e],
-            )
-    # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
-    slot = np.uint64(t & mask)
-    nc = 0
-    for k in range(state.ring_count[a, slot]):
-        m = state.ring_targets[a, slot, k]
-        w = state.ring_weight[a, slot, m] - EVENT_BIAS
-        state.ring_weight[a, slot, m] = 0
-        q = state.charge[a, m]
-        lk = net.leak[c, m]
-        # A charge of 0 leaks to 0; a neuron that never had an event has charge 0.
-        if lk >= 0 and q != 0:
-            q = _leak(q, t - state.last_event[a, m], lk, x86_wrap)
-        state.last_event[a, m] = t
-        # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
-        if q > INT16_MAX:
-            q = INT16_MAX
-        elif q < INT16_MIN:
-            q = INT16_MIN
-        q += w
-        state.charge[a, m] = q
-        if q > net.threshold[c, m]:
-            state.candidates[a, nc] = m
-            nc += 1
-    state.ring_count[a, slot] = 0
-    return nc
-
-
-@nb.njit(cache=True)
 def apply_spike(net, c, state, a, input_index, offset, charge):
     """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
     if input_index < 0 or input_index >= net.n_inputs[c]:
         raise IndexError("apply_spike: input index out of range")
     if offset < 0 or offset > MAX_INPUT_OFFSET:
         raise ValueError("apply_spike: offset outside [0, MAX_INPUT_OFFSET]")
-    mask = state.ring_count.shape[1] - 1
-    _schedule(state, a, np.uint64((state.now[a] + offset) & mask), np.uint32(net.inputs[c, input_index]), charge)
+    mask = state.ring_bits.shape[1] - 1
+    _schedule(state, a, np.uint64((state.now[a] + offset) & mask), np.uint64(net.inputs[c, input_index]), charge)
 
 
 @nb.njit(cache=True)
 def run_cycles(net, c, state, a, n_cycles, counts, x86_wrap=False):
-    """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run."""
+    """Simulate cycles [now, now + n_cycles) of agent a; counts[o] = fires of output o in this run.
+
+    Each cycle: the neurons queued in the previous cycle fire, then the events due now are
+    processed.  The cycle is written out here rather than called: a call that takes the
+    network and state tuples costs a reference count per array, per cycle.  Full arrays are
+    indexed directly (per-agent views would cost the same), and indices are unsigned, which
+    spares numba's negative-index wraparound.
+    """
     for o in range(counts.shape[0]):
         counts[o] = 0
+    mask = np.uint64(state.ring_bits.shape[1] - 1)
+    n_words = state.queued.shape[1]
     t = state.now[a]
-    nc = state.n_candidates[a]
     for _ in range(n_cycles):
-        nc = _cycle(net, c, state, a, t, nc, counts, x86_wrap)
+        # 1. Fire phase.  Every queued neuron is still over threshold: it was queued on its final
+        # charge of cycle t-1 (each neuron is processed once a cycle) and nothing changed it since.
+        # The order in which neurons fire or events are processed within a cycle does not matter:
+        # each neuron's update depends only on its own charge and its own summed events.
+        for wd in range(n_words):
+            bits = state.queued[a, wd]
+            while bits != 0:
+                m = np.uint64(wd * 64) + np.uint64(trailing_zeros(bits))
+                bits &= bits - np.uint64(1)
+                state.charge[a, m] = 0
+                o = net.out_index[c, m]
+                if o >= 0:
+                    counts[np.uint64(o)] += 1
+                base = np.uint64(t + net.axon_delay[c, m])
+                for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
+                    _schedule(state, a, (base + np.uint64(net.edge_delay[c, e])) & mask, np.uint64(net.edge_dst[c, e]),
+                              net.edge_weight[c, e])
+        # 2. + 3. Input and synapse phases: one slot holds both, including delay-0 events just sent.
+        slot = np.uint64(t) & mask
+        for wd in range(n_words):
+            bits = state.ring_bits[a, slot, wd]
+            state.ring_bits[a, slot, wd] = 0
+            queued = np.uint64(0)
+            while bits != 0:
+                j = np.uint64(trailing_zeros(bits))
+                bits &= bits - np.uint64(1)
+                m = np.uint64(wd * 64) + j
+                w = state.ring_weight[a, slot, m]
+                state.ring_weight[a, slot, m] = 0
+                q = state.charge[a, m]
+                lk = net.leak[c, m]
+                # A charge of 0 leaks to 0; a neuron that never had an event has charge 0.
+                if lk >= 0 and q != 0:
+                    q = _leak(q, t - state.last_event[a, m], lk, x86_wrap)
+                state.last_event[a, m] = t
+                # The clamp applies on refresh only; the sum added below may leave int16 until the next one.
+                if q > INT16_MAX:
+                    q = INT16_MAX
+                elif q < INT16_MIN:
+                    q = INT16_MIN
+                q += w
+                state.charge[a, m] = q
+                queued |= np.uint64(q > net.threshold[c, m]) << j
+            state.queued[a, wd] = queued
         t += 1
     state.now[a] = t
-    state.n_candidates[a] = nc
 
 
 @nb.njit(cache=True)
@@ -356,19 +346,15 @@ def run_cycles_traced(net, c, state, a, n_cycles, counts, spikes, charges, x86_w
     n = net.n_nodes[c]
     for o in range(counts.shape[0]):
         counts[o] = 0
-    t = state.now[a]
-    nc = state.n_candidates[a]
+    one = np.zeros_like(counts)
     for k in range(n_cycles):
         for j in range(n):
-            spikes[k, j] = False
-        for j in range(nc):
-            spikes[k, state.candidates[a, j]] = True
-        nc = _cycle(net, c, state, a, t, nc, counts, x86_wrap)
-        t += 1
+            spikes[k, j] = (state.queued[a, j >> 6] >> np.uint64(j & 63)) & np.uint64(1) != 0
+        run_cycles(net, c, state, a, 1, one, x86_wrap)
+        for o in range(counts.shape[0]):
+            counts[o] += one[o]
         for j in range(n):
             charges[k, j] = state.charge[a, j]
-    state.now[a] = t
-    state.n_candidates[a] = nc
 
 
 @nb.njit(cache=True)
