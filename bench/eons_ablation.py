@@ -33,13 +33,13 @@ TARGET = 0.9877  # symbolic controller (CMA-ES, paper settings) on training spaw
 BUDGET = 30_000  # 3 x (100 candidates x 1 spawn x 100 epochs)
 
 RESTART = ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"]
+RESTART3 = ["experiment=ablation_rate3", *RESTART[1:]]
 VARIANTS: dict[str, list[str]] = {
     "paper": ["experiment=paper_snn"],
     "paper_rate3": ["experiment=ablation_rate3"],
     # restarts alone (the first snn_robust)
     "restart20": ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"],
-    "restart20_rate3": ["experiment=ablation_rate3", "optimizer.restart_patience=20",
-                        "optimizer.restart_min_delta=1e-3"],
+    "restart20_rate3": RESTART3,
     # restarts + racing the 10 best on 4 or 9 more spawns, drawn afresh each epoch or fixed
     "race10x4": [*RESTART, "race_top=10", "race_spawns=4"],
     "race10x9": [*RESTART, "race_top=10", "race_spawns=9"],
@@ -49,6 +49,7 @@ VARIANTS: dict[str, list[str]] = {
                              "optimizer.param_step=0.02", "optimizer.restart_min_delta=1e-4"],
     # racing only networks that already score 0.95 on spawn 0
     "race10x9fixed_min95": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95"],
+    "race10x9fixed_min90_rate3": [*RESTART3, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.90"],
     "robust": ["experiment=snn_robust"],
     "robust_rate3": ["experiment=snn_robust_rate3"],
 }
