@@ -50,8 +50,8 @@ VARIANTS: dict[str, list[str]] = {
     # racing only networks that already score 0.95 on spawn 0
     "race10x9fixed_min95": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95"],
     "race10x9fixed_min90_rate3": [*RESTART3, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.90"],
-    "robust": ["experiment=snn_robust"],
-    "robust_rate3": ["experiment=snn_robust_rate3"],
+    "robust": ["experiment=snn_robust"],  # = race10x9fixed_min95
+    "robust_rate3": ["experiment=snn_robust_rate3"],  # = race10x9fixed_min90_rate3
 }
 
 
@@ -73,7 +73,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
         component_configs,
         compose,
     )
-    from swarmlab.spawns import epoch_spawns, score_epoch
+    from swarmlab.spawns import epoch_spawns, max_epoch_episodes, score_epoch
 
     cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
     configs = component_configs(cfg)
@@ -89,9 +89,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
     while epoch < int(cfg.epochs):
         genomes = opt.ask()
         spawns = epoch_spawns(world, epoch, seed, int(cfg.spawns_per_epoch))
-        # the most this epoch can cost (racing may score fewer)
-        cost = len(genomes) * len(spawns) + int(cfg.race_spawns) * min(int(cfg.race_top), len(genomes))
-        if episodes + cost > budget:
+        if episodes + max_epoch_episodes(cfg, len(genomes)) > budget:  # as max_episodes in a run
             break
         scored = score_epoch(evaluator, episode, genomes, cfg, epoch)
         opt.tell(genomes, scored.fitness)

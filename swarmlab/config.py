@@ -15,6 +15,7 @@ from swarmlab.errors import check
 class SwarmlabConfig:
     seed: int = 0  # optimiser seed (spawn seeds live in world.spawn_seeds)
     epochs: int = 1000  # at most this many epochs
+    max_episodes: int = 0  # stop before an epoch that could take the run past this many training episodes (0: no limit)
     progress: bool = True  # progress bar per epoch
     figures: bool = True  # write figures/ at the end of the run
     checkpoint_every: int = 10  # epochs between checkpoints (0: only at the end)
@@ -42,6 +43,7 @@ class SwarmlabConfig:
     def __post_init__(self) -> None:
         check(self.seed >= 0, "seed", "a non-negative integer", self.seed)
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
+        check(self.max_episodes >= 0, "max_episodes", "a non-negative integer (0: no limit)", self.max_episodes)
         check(self.spawns_per_epoch >= 0, "spawns_per_epoch", "a non-negative integer", self.spawns_per_epoch)
         check(self.race_top >= 0, "race_top", "a non-negative integer (0: off)", self.race_top)
         check(isinstance(self.race_min, (int, float)) and math.isfinite(self.race_min), "race_min", "a finite number",

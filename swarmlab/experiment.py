@@ -38,7 +38,7 @@ from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
 from swarmlab.heldout import score_run
-from swarmlab.spawns import score_epoch
+from swarmlab.spawns import max_epoch_episodes, score_epoch
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -117,6 +117,7 @@ class Experiment:
         self.history_path = self.run_dir / rundir.HISTORY
         self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
         self.epoch = 0
+        self.episodes = 0  # training episodes simulated so far (candidates x spawns, racing included)
         self.checkpoint_epoch = 0
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
@@ -130,6 +131,7 @@ class Experiment:
     def save_checkpoint(self) -> None:
         state = {
             "epoch": self.epoch,
+            "episodes": self.episodes,
             "optimizer": self.optimizer.state(),
             "wall_seconds": self.wall_seconds(),
             "run_id": self.run_id,
@@ -147,6 +149,7 @@ class Experiment:
         except Exception as exc:
             raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
         self.epoch = self.checkpoint_epoch = int(state["epoch"])
+        self.episodes = int(state.get("episodes", 0))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
         self.run_id = state.get("run_id")
         # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too
@@ -174,10 +177,15 @@ class Experiment:
                     with self.interrupts.compute():
                         t0 = time.perf_counter()
                         genomes = self.optimizer.ask()
+                        budget = int(cfg.get("max_episodes", 0))
+                        if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
+                            stop_reason = "max_episodes"
+                            break
                         t1 = time.perf_counter()
                         scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch)
                         t2 = time.perf_counter()
                         self.optimizer.tell(genomes, scored.fitness)
+                        self.episodes += scored.episodes
                         t3 = time.perf_counter()
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
@@ -248,21 +256,13 @@ class Experiment:
         except Exception as exc:  # figures are a convenience: never lose a finished run over them
             warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
-    def episodes_simulated(self) -> int:
-        """Training episodes of the whole run (candidates x spawns, racing included), from the history."""
-        total = 0
-        with open(self.history_path) as f:
-            for line in f:
-                total += int(json.loads(line).get("episodes", 0))
-        return total
-
     def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
         genome, fitness = self.optimizer.best
         summary = {
             "best_fitness": float(fitness),
             "best_genome": self.episode.controller.genome_to_json(genome),
             "epochs": self.epoch,
-            "episodes": self.episodes_simulated(),
+            "episodes": self.episodes,
             "stop_reason": stop_reason,
             "wall_seconds": round(self.wall_seconds(), 3),
             "seed": int(self.cfg.seed),

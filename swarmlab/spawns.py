@@ -48,6 +48,13 @@ def race_spawns(spawns: list[int], epoch: int, seed: int, k: int, pool_start: in
     return _draw(list(spawns), k, _RACE_SALT, seed, epoch, pool_start, pool_size, "race_spawns")
 
 
+def max_epoch_episodes(cfg, n_candidates: int) -> int:
+    """The most episodes one epoch of n candidates can cost (racing may score fewer)."""
+    spawns = len(list(cfg.world.spawn_seeds)) + int(cfg.get("spawns_per_epoch", 0))
+    top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
+    return n_candidates * spawns + (min(top, n_candidates) * extra if top > 0 and extra > 0 else 0)
+
+
 class EpochScores(NamedTuple):
     fitness: np.ndarray  # [C] what the optimiser is told
     episodes: int  # simulated episodes this epoch (candidates x spawns, racing included)

@@ -98,7 +98,8 @@ def check_run_values(cfg: DictConfig) -> None:
     from swarmlab.config import SwarmlabConfig
 
     kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume",
-                                      "spawns_per_epoch", "race_top", "race_spawns", "race_min", "eval_seeds")
+                                      "spawns_per_epoch", "race_top", "race_spawns", "race_min", "eval_seeds",
+                                      "max_episodes")
               if k in cfg}
     try:
         SwarmlabConfig(**kwargs)

@@ -264,3 +264,22 @@ def test_param_steps_move_a_property_a_little():
             assert 0 <= thr <= 127
         for w, d in net.edges.values():
             assert -127 <= w <= 127 and 0 <= d <= 255
+
+
+@pytest.mark.parametrize("extra,budget,epochs,episodes", [
+    ([], 25, 6, 24),  # 4 candidates x 1 spawn per epoch; a 7th epoch would make 28
+    (["race_top=2", "race_spawns=3"], 35, 3, 30),  # at most 4 + 2 x 3 per epoch
+])
+def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, episodes):
+    import json
+
+    from swarmlab.assembly import compose
+    from swarmlab.experiment import Experiment
+
+    cfg = compose(["seed=2", "epochs=50", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
+                   "world.ticks=20", "fitness.window=10", "eval_seeds=0", f"max_episodes={budget}", *extra])
+    summary = Experiment(cfg, tmp_path).run()
+    history = [json.loads(line) for line in (tmp_path / "history.jsonl").read_text().splitlines()]
+    assert summary["stop_reason"] == "max_episodes" and summary["epochs"] == len(history) == epochs
+    assert summary["episodes"] == sum(h["episodes"] for h in history) <= budget
+    assert summary["episodes"] == episodes or extra  # racing may cost less than its bound
