@@ -49,6 +49,9 @@ VARIANTS: dict[str, list[str]] = {
                              "optimizer.param_step=0.02", "optimizer.restart_min_delta=1e-4"],
     # racing only networks that already score 0.95 on spawn 0
     "race10x9fixed_min95": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95"],
+    # + a population that already scores 0.95 is refined, never restarted
+    "race10x9fixed_min95_refine": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95",
+                                   "optimizer.restart_below=0.95"],
     "race10x9fixed_min90_rate3": [*RESTART3, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.90"],
     "robust": ["experiment=snn_robust"],  # = race10x9fixed_min95
     "robust_rate3": ["experiment=snn_robust_rate3"],  # = race10x9fixed_min90_rate3

@@ -81,6 +81,18 @@ def test_stagnant_population_restarts_and_keeps_the_best():
     assert opt.best[1] == pytest.approx(0.9)
 
 
+@pytest.mark.parametrize("below,restarts", [(0.95, 1), (0.5, 0)])
+def test_a_milling_population_is_refined_not_restarted(below, restarts):
+    """restart_below: a stagnant population restarts only while its best is under the limit."""
+    cfg = EONSConfig(population_size=10, num_best=1, restart_patience=2, restart_min_delta=1e-3,
+                     restart_below=below)
+    opt = EONS(cfg, seed=0, template=TEMPLATE)
+    for _ in range(3):  # the best stays at 0.9: stagnant from the 2nd epoch on
+        pop = opt.ask()
+        opt.tell(pop, np.linspace(0.1, 0.9, len(pop)))
+    assert opt.restarts == restarts
+
+
 def test_improving_population_never_restarts():
     cfg = EONSConfig(population_size=10, num_best=1, restart_patience=2, restart_min_delta=0.01)
     opt = EONS(cfg, seed=0, template=TEMPLATE)
@@ -136,7 +148,8 @@ def test_distinct_elites_skip_copies():
 
 
 @pytest.mark.parametrize("kw", [{"restart_patience": -1}, {"restart_keep": 101}, {"share_exponent": -0.5},
-                                {"restart_min_delta": math.nan}, {"param_step": -0.1}, {"param_step": math.inf}])
+                                {"restart_min_delta": math.nan}, {"param_step": -0.1}, {"param_step": math.inf},
+                                {"restart_below": math.nan}])
 def test_new_options_are_checked(kw):
     with pytest.raises(ConfigError):
         EONSConfig(**kw)

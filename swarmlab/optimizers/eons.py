@@ -109,6 +109,9 @@ class EONSConfig:
     #   random networks (0: never restart). The best network seen so far is kept either way.
     restart_patience: int = 0
     restart_min_delta: float = 0.0
+    # only a population whose best score is below restart_below restarts: one that already mills
+    #   is refined instead (inf: any population restarts)
+    restart_below: float = math.inf
     restart_keep: int = 0
     # fitness sharing by structure: parents are chosen by score / niche ** share_exponent, where the
     #   niche counts the population's networks with the same neurons and synapses (ids, ignoring
@@ -159,6 +162,9 @@ class EONSConfig:
               "optimizer.penalty", "[per neuron, per synapse], two finite numbers >= 0", pen)
         check(self.num_best <= self.population_size, "optimizer.num_best",
               f"at most optimizer.population_size = {self.population_size}", self.num_best)
+        check(isinstance(self.restart_below, (int, float)) and not isinstance(self.restart_below, bool)
+              and not math.isnan(self.restart_below), "optimizer.restart_below", "a number (inf: no limit)",
+              self.restart_below)
         for f in ("restart_min_delta", "share_exponent", "param_step"):
             v = getattr(self, f)
             check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
@@ -572,7 +578,7 @@ class EONS(Optimizer):
                 self._run_best, self._stall = float(score[i]), 0
             else:
                 self._stall += 1
-            if self._stall >= cfg.restart_patience:
+            if self._stall >= cfg.restart_patience and score[i] < cfg.restart_below:
                 self.population = self._restart(networks, score)
                 return
         self.population = next_population(networks, score, self.rng, cfg, self.template, self.params)
