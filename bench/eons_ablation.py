@@ -53,7 +53,7 @@ VARIANTS: dict[str, list[str]] = {
     "race10x9fixed_min95_refine": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95",
                                    "optimizer.restart_below=0.95"],
     "race10x9fixed_min90_rate3": [*RESTART3, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.90"],
-    "robust": ["experiment=snn_robust"],  # = race10x9fixed_min95
+    "robust": ["experiment=snn_robust"],  # = race10x9fixed_min95_refine
     "robust_rate3": ["experiment=snn_robust_rate3"],  # = race10x9fixed_min90_rate3
 }
 

@@ -81,6 +81,6 @@ def test_conf_is_found():
 
 
 def test_a_preset_sets_top_level_keys_and_the_command_line_wins():
-    assert compose_cfg(["experiment=snn_robust"]).epochs == 300
-    assert compose_cfg(["experiment=snn_robust", "epochs=7"]).epochs == 7
+    assert compose_cfg(["experiment=snn_robust"]).max_episodes == 30000
+    assert compose_cfg(["experiment=snn_robust", "max_episodes=7"]).max_episodes == 7
     assert compose_cfg([]).epochs == 1000

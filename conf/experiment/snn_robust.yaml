@@ -5,8 +5,9 @@
 #   also scored on 9 fixed pool spawns (1000..1999, apart from the held-out 1..100) and ranked by
 #   their mean over all 10; the rest rank below them, so an elite (and the run's result) never
 #   mills on spawn 0 alone;
-# - restarts: a population whose best score has not risen by more than 1e-3 in 20 epochs
-#   restarts from random networks; the best network found so far stays the run's result.
+# - restarts: a population whose best score has not risen by more than 1e-3 in 20 epochs, and
+#   that does not mill yet (best below 0.95), restarts from random networks; one that mills is
+#   refined instead. The best network found so far stays the run's result.
 # Budget: 30,000 simulated episodes (3 x the paper's 100-epoch run), racing included; an epoch
 # costs 100 episodes, up to 190 with racing.
 defaults:
@@ -21,5 +22,6 @@ race_min: 0.95
 optimizer:
   restart_patience: 20
   restart_min_delta: 1.0e-3
+  restart_below: 0.95
 tags:
   experiment: snn_robust
