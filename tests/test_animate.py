@@ -160,12 +160,12 @@ def test_viewer_in_a_real_window(tmp_path, shared_data_module):
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
             found = subprocess.run(["xdotool", "search", "--sync", "--name", "Figure"], env=env, capture_output=True,
-                                   text=True, timeout=120)
+                                   text=True, timeout=300)  # a cold kernel cache compiles first
             window = found.stdout.split()[0]
             for key in ("space", "Right", "plus", "Up", "q"):
                 subprocess.run(["xdotool", "key", "--window", window, key], env=env, check=True, timeout=30,
                                capture_output=True)
-            out, _ = view.communicate(timeout=60)
+            out, _ = view.communicate(timeout=120)
         finally:
             view.kill()
         assert view.returncode == 0, out
