@@ -10,9 +10,9 @@ Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is s
 epoch's spawns, the q best are scored on r more spawns from the same pool (apart from the
 epoch's; drawn afresh each epoch, or the same every epoch with `race_fixed`), and their fitness
 becomes the mean over all their spawns; the others rank below them. With `race_min` only those
-of the q that score at least race_min on the epoch's spawns are raced. Only the candidates that could become elites pay for
-the extra spawns, so a network that mills on the training spawn alone loses its rank without
-the whole population paying r extra episodes each.
+of the q that score at least race_min on the epoch's spawns are raced. Only the candidates that
+could become elites pay for the extra spawns, so a network that mills on the training spawn
+alone loses its rank without the whole population paying r extra episodes each.
 """
 from __future__ import annotations
 
