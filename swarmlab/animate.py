@@ -667,18 +667,9 @@ def _int(own: dict, key: str, default, minimum: int) -> int | None:
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
-    own, overrides = {}, []
-    for arg in argv:
-        if arg in ("-h", "--help"):
-            print(__doc__)
-            sys.exit(0)
-        if "=" not in arg:
-            raise ConfigError(f"argument {arg!r}: expected key=value; {USAGE}")
-        key, value = arg.split("=", 1)
-        (own.__setitem__(key, value) if key in OWN_KEYS else overrides.append(arg))
-    if "genome" not in own:
-        raise ConfigError(f"genome: missing; {USAGE}")
-    return own, overrides
+    from swarmlab.evaluate import split_arguments
+
+    return split_arguments(argv, OWN_KEYS, USAGE, __doc__)
 
 
 def load(genome_path: Path, overrides: list[str]):

@@ -31,18 +31,24 @@ USAGE = "usage: python -m swarmlab.evaluate genome=PATH [seeds=100] [first_seed=
 OWN_KEYS = ("genome", "seeds", "first_seed", "output")
 
 
-def parse(argv: list[str]) -> tuple[dict, list[str]]:
+def split_arguments(argv: list[str], own_keys, usage: str, doc: str) -> tuple[dict, list[str]]:
+    """key=value arguments: the tool's own (genome required) and config overrides; -h prints doc."""
     own, overrides = {}, []
     for arg in argv:
         if arg in ("-h", "--help"):
-            print(__doc__)
+            print(doc)
             sys.exit(0)
         if "=" not in arg:
-            raise ConfigError(f"argument {arg!r}: expected key=value; {USAGE}")
+            raise ConfigError(f"argument {arg!r}: expected key=value; {usage}")
         key, value = arg.split("=", 1)
-        (own.__setitem__(key, value) if key in OWN_KEYS else overrides.append(arg))
+        (own.__setitem__(key, value) if key in own_keys else overrides.append(arg))
     if "genome" not in own:
-        raise ConfigError(f"genome: missing; {USAGE}")
+        raise ConfigError(f"genome: missing; {usage}")
+    return own, overrides
+
+
+def parse(argv: list[str]) -> tuple[dict, list[str]]:
+    own, overrides = split_arguments(argv, OWN_KEYS, USAGE, __doc__)
     for key, default in (("seeds", "100"), ("first_seed", "1")):
         value = own.get(key, default)
         if not value.isdigit() or (key == "seeds" and int(value) < 1):
