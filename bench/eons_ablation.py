@@ -76,7 +76,7 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
         component_configs,
         compose,
     )
-    from swarmlab.spawns import epoch_spawns, max_epoch_episodes, score_epoch
+    from swarmlab.spawns import max_epoch_episodes, score_epoch
 
     cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
     configs = component_configs(cfg)
@@ -85,19 +85,18 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
     evaluator = registry.evaluators.build(configs["evaluator"])
     opt = registry.optimizers.build(configs["optimizer"], controller=episode.controller, seed=seed,
                                     template=episode.controller)
-    world = configs["world"]
     episodes, epoch, reached = 0, 0, None
     log = []
     t0 = time.perf_counter()
     while epoch < int(cfg.epochs):
         genomes = opt.ask()
-        spawns = epoch_spawns(world, epoch, seed, int(cfg.spawns_per_epoch))
         if episodes + max_epoch_episodes(cfg, len(genomes)) > budget:  # as max_episodes in a run
             break
         scored = score_epoch(evaluator, episode, genomes, cfg, epoch)
         opt.tell(genomes, scored.fitness)
         episodes += scored.episodes
         epoch += 1
+        spawns = scored.spawns
         s0 = float(scored.scores[:, spawns.index(0)].max()) if 0 in spawns else float("nan")
         rec = {"epoch": epoch, "episodes": episodes, "best": float(scored.fitness.max()),
                "best_so_far": float(opt.best[1]), "spawn0": s0,
