@@ -1,7 +1,10 @@
 """Processor speed: microseconds per agent-tick (pre + 10 cycles) for the authors' networks.
 
-swarmlab's compiled processor runs many agents x ticks in one compiled call (after a warm-up call);
-caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor sequences, fixed seed.
+swarmlab's compiled processor runs many agents x ticks in one compiled call (after a warm-up call),
+both ways: each agent's copy of the network on its own (`run_cycles`, the per-agent processor) and
+all agents' copies together (`lockstep_cycles`, what the episode uses); both must count the same
+output spikes.  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
+sequences, fixed seed.
 
     .venv/bin/python bench/bench_processor.py [--agents 10] [--ticks 2000] [--pre 3]
 """
@@ -15,10 +18,11 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
 from swarmlab.snn.network import Network
 from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, reset_state, run_cycles
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "networks"
+DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data" / "networks"
 NETWORKS = ["authors_mill_7node.json", "authors_mill_52node.json"]
 
 
@@ -41,15 +45,37 @@ def _episode(net, c, state, sensors, pre, run_len, counts):
     return total
 
 
-def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int) -> tuple[float, int]:
+@nb.njit(cache=False)
+def _episode_lockstep(net, c, sensors, pre, run_len, counts):
+    """The same episode, every agent's copy of network c advanced together."""
+    n_agents, n_ticks = sensors.shape
+    state = new_lockstep(net, c, n_agents)
+    scratch = np.zeros_like(counts)
+    total = 0
+    for t in range(n_ticks):
+        for a in range(n_agents):
+            for j in range(10):
+                lockstep_spike(net, c, state, a, sensors[a, t], j, ENCODER_CHARGE)
+        lockstep_cycles(net, c, state, pre, scratch)
+        lockstep_cycles(net, c, state, run_len, counts)
+        for a in range(n_agents):
+            total += counts[a, 0] + counts[a, 1] + counts[a, 2] + counts[a, 3]
+    return total
+
+
+def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int, lockstep: bool) -> tuple[float, int]:
     arrays = compile_networks([net])
-    state = new_state(arrays, 0, sensors.shape[0])
     counts = np.zeros((sensors.shape[0], 4), np.int64)
-    spikes = _episode(arrays, 0, state, sensors[:, :10], pre, 10, counts)  # warm-up (compile)
+    if lockstep:
+        run = lambda s: _episode_lockstep(arrays, 0, s, pre, 10, counts)  # noqa: E731
+    else:
+        state = new_state(arrays, 0, sensors.shape[0])
+        run = lambda s: _episode(arrays, 0, state, s, pre, 10, counts)  # noqa: E731
+    spikes = run(sensors[:, :10])  # warm-up (compile)
     best = np.inf
     for _ in range(repeats):
         t0 = time.process_time()
-        spikes = _episode(arrays, 0, state, sensors, pre, 10, counts)
+        spikes = run(sensors)
         best = min(best, time.process_time() - t0)
     return best / sensors.size * 1e6, int(spikes)
 
@@ -87,13 +113,17 @@ def main() -> None:
     sensors = rng.integers(0, 2, size=(args.agents, args.ticks)).astype(np.int64)
     print(f"{args.agents} agents, pre={args.pre} (+10 cycles a tick); swarmlab {args.ticks} ticks x best of "
           f"{args.repeats}, caspyan {args.caspyan_ticks} ticks; numba threads unused (one core)")
-    print(f"{'network':<36}{'swarmlab us/agent-tick':>24}{'caspyan us/agent-tick':>24}{'ratio':>10}")
+    print("us per agent-tick; ratio = caspyan / swarmlab")
+    print(f"{'network':<36}{'per-agent':>11}{'lockstep':>10}{'caspyan':>10}{'ratio per-agent':>17}{'ratio lockstep':>16}")
     for name in NETWORKS:
         net = Network.load(DATA / name)
-        ours, _ = bench_swarmlab(net, sensors, args.pre, args.repeats)
+        single, spikes_single = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=False)
+        lock, spikes_lock = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=True)
+        if spikes_single != spikes_lock:
+            raise SystemExit(f"{name}: lockstep counted {spikes_lock} output spikes, per-agent {spikes_single}")
         theirs, _ = bench_caspyan(net, sensors[:, : args.caspyan_ticks], args.pre)
         label = f"{name} ({net.num_neurons}n/{net.num_synapses}e)"
-        print(f"{label:<36}{ours:>24.3f}{theirs:>24.1f}{theirs / ours:>9.0f}x")
+        print(f"{label:<36}{single:>11.3f}{lock:>10.3f}{theirs:>10.1f}{theirs / single:>16.0f}x{theirs / lock:>15.0f}x")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 Per tick and agent: the chosen encoder turns the previous tick's sensor reading into
 input spikes, the Caspian processor runs `pre` cycles and then the decoder's counting
 window, and the chosen decoder turns the output counts of that last run into (v, w).
-Each agent keeps its own processor state for the whole episode (never cleared).
+Each agent keeps its own processor state for the whole episode (never cleared); all agents'
+copies of the network advance together, cycle by cycle (`swarmlab.snn.lockstep`).
 The encoder's `encode` and the decoder's `decode` are compiled into `act` by
 `make_act(encode, decode)`, so plugin encoders and decoders run in the same kernel.
 
@@ -23,7 +24,8 @@ from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
-from swarmlab.snn.processor import NetArrays, apply_spike, compile_networks, new_state, run_cycles
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
+from swarmlab.snn.processor import NetArrays, compile_networks
 
 
 @dataclass
@@ -103,7 +105,8 @@ def _unpack(p):
 def init(p, c, n):
     nets, _, _, misc = _unpack(p)
     n_spikes = int(misc[4])
-    return (new_state(nets, c, n), np.zeros((n, nets.outputs.shape[1]), np.int64),
+    n_out = nets.outputs.shape[1]
+    return (new_lockstep(nets, c, n), np.zeros((n, n_out), np.int64), np.zeros((n, n_out), np.int64),
             np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64))
 
 
@@ -113,7 +116,7 @@ def make_act(encode, decode):
     @njit
     def act(p, st, c, reading, v, w, n):
         nets, enc, dec, misc = _unpack(p)
-        state, counts, inputs, offsets, charges = st
+        state, counts, pre_counts, inputs, offsets, charges = st
         pre = int(misc[0])
         v_max, w_max = misc[1], misc[2]
         x86 = misc[3] != 0.0
@@ -121,9 +124,11 @@ def make_act(encode, decode):
         for a in range(n):
             k = encode(enc, reading[a], inputs, offsets, charges)
             for s in range(k):
-                apply_spike(nets, c, state, a, inputs[s], offsets[s], charges[s])
-            run_cycles(nets, c, state, a, pre, counts[a], x86)
-            run_cycles(nets, c, state, a, window, counts[a], x86)
+                lockstep_spike(nets, c, state, a, inputs[s], offsets[s], charges[s])
+        # the robots' copies of the network advance together (swarmlab.snn.lockstep)
+        lockstep_cycles(nets, c, state, pre, pre_counts, x86)
+        lockstep_cycles(nets, c, state, window, counts, x86)
+        for a in range(n):
             v[a], w[a] = decode(dec, counts[a], v_max, w_max)
 
     return act

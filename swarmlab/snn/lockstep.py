@@ -1,0 +1,183 @@
+"""The Caspian processor for a swarm: every agent's copy of one network advanced together.
+
+The robots of an episode share one network and run the same number of cycles per tick, so
+their processors stay in lockstep: the same cycle, the same ring slot, the same neurons and
+synapses, only the charges differ.  Here the agent is the innermost axis of every array, and
+each neuron's update is one branch-free loop over the agents, which the compiler turns into
+vector code.  The per-cycle work follows the events as in ``swarmlab.snn.processor``: bit sets,
+OR-ed over the agents, list the neurons that have an event (or fire) for *some* agent, and
+only those are visited.  The arithmetic is exactly ``run_cycles``'s, agent by agent (tested
+against it on random networks and against the golden Caspian traces).
+
+Ring entries carry the event count and the summed weight in one integer:
+``sum(EVENT + w)`` with ``EVENT = 2**40``.  A nonzero entry means "has an event" (a weight-0
+event still refreshes, i.e. leaks, its neuron), and the weight sum is the entry minus
+``count * EVENT``; weights sum far below ``EVENT / 2``.
+
+====  ==============  ==================  ==================================================
+idx   field           dtype / shape       meaning
+====  ==============  ==================  ==================================================
+0     charge          int64[M, A]         stored (not yet leaked) charge
+1     last_event      int64[M, A]         cycle of the last incoming event, -1 = never
+2     ring            int64[R, M, A]      events due at cycle t (slot t & (R-1)), encoded as above
+3     ring_any        uint64[R, W]        bit m: some agent has an event for neuron m in that slot
+4     queued          int64[M, A]         1: over threshold after the latest cycle (fires next)
+5     queued_any      uint64[W]           bit m: queued for some agent
+6     now             int64[1]            the next cycle to simulate (shared by all agents)
+====  ==============  ==================  ==================================================
+
+njit entry points (no allocation in the last two; safe inside ``prange``):
+``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
+``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
+
+from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, ring_size
+
+EVENT = np.int64(1 << 40)
+_HALF_EVENT = np.int64(1 << 39)
+# LEAK_LUT with a 17th entry for a gap that is a multiple of tau: (m * 1024) >> 10 == m
+LEAK_LUT17 = np.append(LEAK_LUT, 1024).astype(np.int64)
+
+
+class Lockstep(NamedTuple):
+    charge: np.ndarray
+    last_event: np.ndarray
+    ring: np.ndarray
+    ring_any: np.ndarray
+    queued: np.ndarray
+    queued_any: np.ndarray
+    now: np.ndarray
+
+
+@nb.njit(cache=True)
+def new_lockstep(net, c, n_agents):
+    """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c."""
+    M = max(1, net.n_nodes[c])
+    W = (M + 63) >> 6
+    R = ring_size(net.max_delay[c])
+    return Lockstep(
+        np.zeros((M, n_agents), np.int64),
+        np.full((M, n_agents), -1, np.int64),
+        np.zeros((R, M, n_agents), np.int64),
+        np.zeros((R, W), np.uint64),
+        np.zeros((M, n_agents), np.int64),
+        np.zeros(W, np.uint64),
+        np.zeros(1, np.int64),
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def _mark(bits, m):
+    bits[m >> np.uint64(6)] |= np.uint64(1) << (m & np.uint64(63))
+
+
+@nb.njit(cache=True)
+def lockstep_spike(net, c, st, a, input_index, offset, charge):
+    """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
+    if input_index < 0 or input_index >= net.n_inputs[c]:
+        raise IndexError("lockstep_spike: input index out of range")
+    if offset < 0 or offset > MAX_INPUT_OFFSET:
+        raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+    slot = np.uint64((st.now[0] + offset) & (st.ring.shape[0] - 1))
+    m = np.uint64(net.inputs[c, input_index])
+    st.ring[slot, m, a] += EVENT + charge
+    _mark(st.ring_any[slot], m)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
+    """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o."""
+    n_agents = st.charge.shape[1]
+    counts[:, :] = 0
+    mask = np.uint64(st.ring.shape[0] - 1)
+    n_words = st.queued_any.shape[0]
+    lut = LEAK_LUT17
+    charge = st.charge
+    last = st.last_event
+    queued = st.queued
+    ring = st.ring
+    t = st.now[0]
+    for _ in range(n_cycles):
+        # 1. Fire phase: the neurons queued after the previous cycle fire (see run_cycles).
+        for wd in range(n_words):
+            bits = st.queued_any[wd]
+            st.queued_any[wd] = 0
+            while bits != 0:
+                m = np.uint64(wd * 64) + np.uint64(trailing_zeros(bits))
+                bits &= bits - np.uint64(1)
+                o = net.out_index[c, m]
+                if o >= 0:
+                    for a in range(n_agents):
+                        counts[a, o] += queued[m, a]
+                base = np.uint64(t + net.axon_delay[c, m])
+                for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
+                    slot = (base + np.uint64(net.edge_delay[c, e])) & mask
+                    dst = np.uint64(net.edge_dst[c, e])
+                    we = EVENT + net.edge_weight[c, e]
+                    for a in range(n_agents):
+                        ring[slot, dst, a] += queued[m, a] * we
+                    _mark(st.ring_any[slot], dst)
+                for a in range(n_agents):
+                    charge[m, a] = charge[m, a] * (1 - queued[m, a])
+                    queued[m, a] = 0
+        # 2. + 3. Input and synapse phases.
+        slot = np.uint64(t) & mask
+        for wd in range(n_words):
+            bits = st.ring_any[slot, wd]
+            st.ring_any[slot, wd] = 0
+            any_q = np.uint64(0)
+            while bits != 0:
+                j = np.uint64(trailing_zeros(bits))
+                bits &= bits - np.uint64(1)
+                m = np.uint64(wd * 64) + j
+                lk = net.leak[c, m]
+                thr = net.threshold[c, m]
+                q_any = np.int64(0)
+                if lk >= 0:
+                    tau = np.int64(1) << lk
+                    step = np.int64(16) >> lk
+                    for a in range(n_agents):
+                        v = ring[slot, m, a]
+                        ring[slot, m, a] = 0
+                        n_ev = (v + _HALF_EVENT) >> 40
+                        q = charge[m, a]
+                        # Caspian's lump leak over the gap since the last event (run_cycles' _leak)
+                        gap = t - last[m, a]
+                        s = gap >> lk
+                        mag = q if q >= 0 else -q
+                        mag = (mag * lut[(tau - (gap & (tau - 1))) * step]) >> 10
+                        if x86_wrap:
+                            mag = mag >> (s & 31)
+                        else:
+                            mag = (mag >> min(s, 63)) if s < 32 else 0
+                        q = mag if q >= 0 else -mag
+                        q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
+                        has = n_ev != 0
+                        charge[m, a] = q if has else charge[m, a]
+                        last[m, a] = t if has else last[m, a]
+                        f = np.int64(has) & np.int64(q > thr)
+                        queued[m, a] = f
+                        q_any |= f
+                else:
+                    for a in range(n_agents):
+                        v = ring[slot, m, a]
+                        ring[slot, m, a] = 0
+                        n_ev = (v + _HALF_EVENT) >> 40
+                        q = min(max(charge[m, a], INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
+                        has = n_ev != 0
+                        charge[m, a] = q if has else charge[m, a]
+                        last[m, a] = t if has else last[m, a]
+                        f = np.int64(has) & np.int64(q > thr)
+                        queued[m, a] = f
+                        q_any |= f
+                any_q |= np.uint64(q_any != 0) << j
+            st.queued_any[wd] = any_q
+        t += 1
+    st.now[0] = t

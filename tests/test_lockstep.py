@@ -1,0 +1,159 @@
+"""The lockstep processor (all agents of one network together) against the per-agent processor.
+
+`swarmlab.snn.processor.run_cycles` is the reference here: it is held to the real Caspian simulator
+by tests/test_caspian_golden.py and to caspyan by tests/test_caspyan_oracle.py.  The lockstep kernel
+must give the same output counts, charges and event times, agent by agent, cycle by cycle.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numba as nb
+import numpy as np
+import pytest
+
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
+from swarmlab.snn.network import CaspianParams, Network
+from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, run_cycles
+
+DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data"
+GOLDEN = Path(__file__).resolve().parent / "data" / "golden" / "caspian_authors_networks.json"
+
+
+def random_network(rng: np.random.Generator, n_extra: int, leak: bool, axon: bool) -> Network:
+    net = Network.template(2, 4, CaspianParams(max_axon_delay=15))
+    for nid in list(net.nodes):
+        net.nodes[nid] = [int(rng.integers(0, 128)), int(rng.integers(-1, 5)) if leak else -1,
+                          int(rng.integers(0, 16)) if axon else 0]
+    for _ in range(n_extra):
+        net.add_node(int(rng.integers(0, 128)), int(rng.integers(-1, 5)) if leak else -1,
+                     int(rng.integers(0, 16)) if axon else 0)
+    ids = list(net.nodes)
+    max_delay = 200 if rng.random() < 0.5 else 12
+    for _ in range(int(rng.integers(len(ids), 4 * len(ids) + 1))):
+        a, b = (int(x) for x in rng.choice(ids, 2))
+        if (a, b) not in net.edges:
+            net.add_edge(a, b, int(np.clip(rng.integers(-127, 128) + 40, -127, 127)), int(rng.integers(0, max_delay + 1)))
+    return net
+
+
+@nb.njit(cache=False)
+def _both(net, c, n_agents, spikes, pre, window, x86, out_ref, out_new, charges_ref, charges_new):
+    """Feed both processors the same spikes (tick k, agent a: spikes[k, a] = (input, offset, charge)
+    rows, input -1 = none) and record counts and charges after every tick."""
+    ref = new_state(net, c, n_agents)
+    new = new_lockstep(net, c, n_agents)
+    n_out = out_ref.shape[3]
+    scratch = np.zeros(n_out, np.int64)
+    counts = np.zeros((n_agents, n_out), np.int64)
+    pre_counts = np.zeros((n_agents, n_out), np.int64)
+    m = charges_ref.shape[2]
+    for k in range(spikes.shape[0]):
+        for a in range(n_agents):
+            for s in range(spikes.shape[2]):
+                if spikes[k, a, s, 0] >= 0:
+                    apply_spike(net, c, ref, a, spikes[k, a, s, 0], spikes[k, a, s, 1], spikes[k, a, s, 2])
+                    lockstep_spike(net, c, new, a, spikes[k, a, s, 0], spikes[k, a, s, 1], spikes[k, a, s, 2])
+            run_cycles(net, c, ref, a, pre, scratch, x86)
+            out_ref[k, a, 0] = scratch
+            run_cycles(net, c, ref, a, window, scratch, x86)
+            out_ref[k, a, 1] = scratch
+            for j in range(m):
+                charges_ref[k, a, j] = ref.charge[a, j] * 1_000_003 + ref.last_event[a, j]
+        lockstep_cycles(net, c, new, pre, pre_counts, x86)
+        lockstep_cycles(net, c, new, window, counts, x86)
+        for a in range(n_agents):
+            out_new[k, a, 0] = pre_counts[a]
+            out_new[k, a, 1] = counts[a]
+            for j in range(m):
+                charges_new[k, a, j] = new.charge[j, a] * 1_000_003 + new.last_event[j, a]
+
+
+def _compare(nets, c, n_agents, spikes, pre=3, window=10, x86=False):
+    arrays = compile_networks(nets)
+    n_ticks = spikes.shape[0]
+    m = int(arrays.n_nodes[c])
+    shape = (n_ticks, n_agents, 2, arrays.outputs.shape[1])
+    out_ref, out_new = np.zeros(shape, np.int64), np.zeros(shape, np.int64)
+    ch_ref, ch_new = np.zeros((n_ticks, n_agents, m), np.int64), np.zeros((n_ticks, n_agents, m), np.int64)
+    _both(arrays, c, n_agents, spikes, pre, window, x86, out_ref, out_new, ch_ref, ch_new)
+    np.testing.assert_array_equal(out_new, out_ref)
+    np.testing.assert_array_equal(ch_new, ch_ref)
+    return int(out_ref.sum())
+
+
+def _encoder_spikes(rng, n_ticks, n_agents, n_spikes=10):
+    """The paper's one-hot encoder: reading h -> charge 255 into input h at cycles 0..9; readings in runs."""
+    h = (np.cumsum(rng.random((n_ticks, n_agents)) < 0.2, axis=0) % 2).astype(np.int64)
+    spikes = np.zeros((n_ticks, n_agents, n_spikes, 3), np.int64)
+    spikes[..., 0] = h[..., None]
+    spikes[..., 1] = np.arange(n_spikes)
+    spikes[..., 2] = ENCODER_CHARGE
+    return spikes
+
+
+@pytest.mark.parametrize("leak", [True, False])
+@pytest.mark.parametrize("n_agents", [1, 3, 10, 17])
+def test_random_networks_match_per_agent_processor(leak, n_agents):
+    rng = np.random.default_rng(100 + n_agents + 7 * leak)
+    total = 0
+    for trial in range(12):
+        net = random_network(rng, int(rng.integers(0, 8)), leak, axon=trial % 2 == 1)
+        total += _compare([net], 0, n_agents, _encoder_spikes(rng, 60, n_agents))
+    assert total > 0  # the networks are not all silent
+
+
+def test_arbitrary_spikes_x86_wrap_and_wide_networks():
+    """Random offsets and charges (0, negative, large: weight-0 events, int16 excursions), long idle
+    gaps under both leak-shift rules, and networks of more than 64 neurons (two bit-set words)."""
+    rng = np.random.default_rng(7)
+    total = 0
+    for trial in range(8):
+        net = random_network(rng, 70 if trial % 2 else 3, leak=trial % 4 < 2, axon=True)
+        n_agents, n_ticks = 5, 50
+        spikes = np.full((n_ticks, n_agents, 4, 3), -1, np.int64)
+        fire = rng.random((n_ticks, n_agents, 4)) < 0.4
+        fire[n_ticks // 3 : n_ticks // 2] = False  # an idle stretch: long leak gaps
+        spikes[..., 0] = np.where(fire, rng.integers(0, 2, fire.shape), -1)
+        spikes[..., 1] = rng.integers(0, 256, fire.shape)
+        spikes[..., 2] = rng.choice([0, -300, 255, 40000, -40000, 17], size=fire.shape)
+        for x86 in (False, True):
+            total += _compare([net], 0, n_agents, spikes, pre=int(rng.integers(0, 6)), window=10, x86=x86)
+    assert total > 0
+
+
+def test_network_of_a_padded_batch():
+    """Network c of a batch padded for a larger one runs on its own sizes."""
+    rng = np.random.default_rng(3)
+    nets = [random_network(rng, 40, True, True), random_network(rng, 2, True, False)]
+    _compare(nets, 1, 4, _encoder_spikes(rng, 40, 4))
+    _compare(nets, 0, 4, _encoder_spikes(rng, 40, 4))
+
+
+@pytest.mark.parametrize("case", json.loads(GOLDEN.read_text())["cases"], ids=lambda c: f"{Path(c['network_file']).stem}-pre{c['pre']}")
+def test_golden_caspian_traces(case):
+    """The real Caspian simulator's output counts, for every agent of a lockstep swarm."""
+    net = compile_networks([Network.load(DATA / case["network_file"])])
+    n_agents = 4
+    st = new_lockstep(net, 0, n_agents)
+    pre_counts = np.zeros((n_agents, 4), np.int64)
+    counts = np.zeros((n_agents, 4), np.int64)
+    for tick, h in enumerate(case["sensor"]):
+        for a in range(n_agents):
+            for j in range(10):
+                lockstep_spike(net, 0, st, a, int(h), j, ENCODER_CHARGE)
+        lockstep_cycles(net, 0, st, case["pre"], pre_counts)
+        lockstep_cycles(net, 0, st, case["run_cycles"], counts)
+        for a in range(n_agents):
+            np.testing.assert_array_equal(counts[a], case["counts"][tick])
+
+
+def test_bad_spikes_raise():
+    net = compile_networks([Network.template(2, 4)])
+    st = new_lockstep(net, 0, 2)
+    with pytest.raises(IndexError):
+        lockstep_spike(net, 0, st, 0, 2, 0, 255)
+    with pytest.raises(ValueError):
+        lockstep_spike(net, 0, st, 0, 0, 256, 255)
