@@ -9,12 +9,13 @@ keeps the robot still. A discrete-action SNN, with as many outputs as actions.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from swarmlab.contracts import Decoder
-from swarmlab.errors import check
+from swarmlab.errors import check, is_number
 from swarmlab.registry import decoders
 
 
@@ -22,13 +23,16 @@ from swarmlab.registry import decoders
 class VoteConfig:
     name: str = "vote"
     cycles: int = 10  # counting window
-    # (v / v_max, w / w_max) per output: forward, forward-left, forward-right, spin left
-    actions: list[list[float]] = field(default_factory=lambda: [[1.0, 0.0], [0.5, 1.0], [0.5, -1.0], [0.0, 1.0]])
+    # (v / v_max, w / w_max) per output: forward, forward-left, forward-right, spin left.
+    # Typed list[Any]: OmegaConf does not convert the ints of a nested list ([[1, 0]]) to float.
+    actions: list[Any] = field(default_factory=lambda: [[1.0, 0.0], [0.5, 1.0], [0.5, -1.0], [0.0, 1.0]])
 
     def __post_init__(self) -> None:
         check(self.cycles >= 1, "decoder.cycles", "a positive integer", self.cycles)
-        check(len(self.actions) >= 1 and all(len(a) == 2 and all(-1 <= x <= 1 for x in a) for a in self.actions),
-              "decoder.actions", "pairs [v, w] of fractions in [-1, 1]", self.actions)
+        check(len(self.actions) >= 1 and all(
+            isinstance(a, (list, tuple)) and len(a) == 2 and all(is_number(x) and -1 <= x <= 1 for x in a)
+            for a in self.actions), "decoder.actions", "pairs [v, w] of fractions in [-1, 1]", self.actions)
+        self.actions = [[float(x) for x in a] for a in self.actions]
 
 
 @decoders.register("vote", VoteConfig)

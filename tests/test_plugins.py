@@ -120,6 +120,15 @@ def test_vote_decoder_sets_the_output_count():
     assert np.isfinite(ep.run([ep.controller.template()], spawn_seeds=[0]).scores).all()
 
 
+def test_vote_decoder_takes_integer_actions():
+    """`[[1,0],[0,1]]` is what a user types: nested ints become the same floats."""
+    ep = assembly.episode_for(["controller=snn", "optimizer=eons", "decoder=vote", "decoder.actions=[[1,0],[0,-1]]"])
+    np.testing.assert_array_equal(ep.decoder.kernel_params(), [1.0, 0.0, 0.0, -1.0])
+    for bad in ("[[1,0],[0,2]]", "[1,0]", "[[1,x]]", "[[true,0]]"):
+        with pytest.raises(ConfigError, match=r"decoder.actions"):
+            assembly.episode_for(["controller=snn", "optimizer=eons", "decoder=vote", f"decoder.actions={bad}"])
+
+
 # -- loading -------------------------------------------------------------------------------
 def test_every_module_imports_on_its_own():
     """No import cycles: each module imports first in a fresh interpreter."""
