@@ -5,7 +5,8 @@ optimiser (ask / tell) -> history, checkpoints, logger -> summary.
 
 Outputs in the run directory (Hydra's output directory under outputs/):
   .hydra/config.yaml   resolved config (written by Hydra)
-  history.jsonl        one line per epoch: best / mean / min / max, every fitness, times
+  history.jsonl        one line per epoch: best / mean / min / max, every fitness (on the epoch's
+                       spawns; with racing also raced / raced_best), times
   best_genome.json     the best controller found so far
   checkpoint.pkl       optimiser + generator state, for resume (atomic)
   summary.json         written last, only when the run ends normally
@@ -190,9 +191,13 @@ class Experiment:
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
                     extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
+                    if len(scored.raced):
+                        # the optimiser ranked by the racing means (unraced shifted below them); the
+                        # history keeps every candidate's plain score on the epoch's spawns
+                        extra.update(raced=int(len(scored.raced)), raced_best=float(scored.fitness[scored.raced].max()))
                     times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                              "wall_seconds": self.wall_seconds()}
-                    record = _epoch_record(self.epoch, scored.fitness, best_fitness, times, extra)
+                    record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)
                     history.write(json.dumps(record))
                     if self.logger is not None:
                         self.logger.log_epoch(self.epoch, record)

@@ -296,3 +296,26 @@ def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, e
     assert summary["stop_reason"] == "max_episodes" and summary["epochs"] == len(history) == epochs
     assert summary["episodes"] == sum(h["episodes"] for h in history) <= budget
     assert summary["episodes"] == episodes or extra  # racing may cost less than its bound
+
+
+def test_history_keeps_plain_scores_when_racing(tmp_path):
+    """With racing the optimiser ranks by shifted / raced means, but history.jsonl records every
+    candidate's plain score on the epoch's spawns (the first epoch's candidates do not depend on
+    racing, so they equal a run without it), plus how many were raced and their best mean."""
+    import json
+
+    from swarmlab.assembly import compose
+    from swarmlab.experiment import Experiment
+
+    common = ["seed=4", "epochs=1", "logger=none", "figures=false", "progress=false", "optimizer.popsize=6",
+              "world.ticks=40", "fitness.window=20", "eval_seeds=0"]
+    lines = {}
+    for name, extra in [("plain", []), ("raced", ["race_top=3", "race_spawns=2"])]:
+        Experiment(compose([*common, *extra]), tmp_path / name).run()
+        lines[name] = json.loads((tmp_path / name / "history.jsonl").read_text().splitlines()[0])
+    plain, raced = lines["plain"], lines["raced"]
+    assert raced["fitness"] == plain["fitness"]
+    assert raced["mean"] == plain["mean"] and raced["min"] == plain["min"] and min(raced["fitness"]) >= 0.0
+    assert raced["raced"] == 3 and "raced" not in plain
+    assert raced["raced_best"] == raced["best_so_far"] != plain["best_so_far"]
+    assert raced["episodes"] == 6 + 3 * 2
