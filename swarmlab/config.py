@@ -25,6 +25,7 @@ class SwarmlabConfig:
     race_spawns: int = 0  # ... are also scored on this many more pool spawns; 0: off
     race_min: float = 0.0  # only candidates scoring at least this on the training spawns are raced
     race_fixed: bool = False  # the same racing spawns every epoch (else drawn afresh per epoch)
+    cache_scores: bool = True  # reuse the scores of candidates the kernel sees identically (swarmlab/spawns.py)
     eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
     animate: bool = False  # render the best controller to animation.mp4 at the end
     verbose: bool = False  # let third-party INFO lines through to the terminal

@@ -39,7 +39,7 @@ from swarmlab.assembly import build_episode, check_compatible, component_configs
 from swarmlab.errors import ConfigError
 from swarmlab.files import LineLog, atomic_write_bytes, atomic_write_json
 from swarmlab.heldout import score_run
-from swarmlab.spawns import max_epoch_episodes, score_epoch
+from swarmlab.spawns import ScoreCache, max_epoch_episodes, score_epoch
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -108,6 +108,7 @@ class Experiment:
         check_compatible(self.configs)
         self.episode = build_episode(self.configs)
         self.evaluator = registry.evaluators.build(self.configs["evaluator"])
+        self.score_cache = ScoreCache(self.episode.controller) if cfg.get("cache_scores", True) else None
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
             output_dir=self.run_dir, template=self.episode.controller,
@@ -183,7 +184,9 @@ class Experiment:
                             stop_reason = "max_episodes"
                             break
                         t1 = time.perf_counter()
-                        scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch)
+                        if self.score_cache is not None:
+                            self.score_cache.next_epoch()
+                        scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
                         t2 = time.perf_counter()
                         self.optimizer.tell(genomes, scored.fitness)
                         self.episodes += scored.episodes
@@ -191,6 +194,8 @@ class Experiment:
                     self.epoch += 1
                     best_genome, best_fitness = self.optimizer.best
                     extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
+                    if self.score_cache is not None:
+                        extra["cached"] = self.score_cache.hits  # candidates scored again without simulating
                     if len(scored.raced):
                         # the optimiser ranked by the racing means (unraced shifted below them); the
                         # history keeps every candidate's plain score on the epoch's spawns

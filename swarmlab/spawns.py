@@ -13,9 +13,17 @@ becomes the mean over all their spawns; the others rank below them. With `race_m
 of the q that score at least race_min on the epoch's spawns are raced. Only the candidates that
 could become elites pay for the extra spawns, so a network that mills on the training spawn
 alone loses its rank without the whole population paying r extra episodes each.
+
+Episodes are deterministic, so a candidate the kernel would see exactly as one scored in this
+epoch or the one before (an elite, an unmutated copy, a genome that rounds to the same actions)
+on the same spawns gets that score again instead of a second simulation (`ScoreCache`,
+`cache_scores`; the key is the candidate's own kernel parameters). Episode counts and budgets
+still count every evaluation, so a run's course and results are the same with or without it.
 """
 from __future__ import annotations
 
+import hashlib
+from types import SimpleNamespace
 from typing import NamedTuple
 
 import numpy as np
@@ -55,18 +63,70 @@ def max_epoch_episodes(cfg, n_candidates: int) -> int:
     return n_candidates * spawns + (min(top, n_candidates) * extra if top > 0 and extra > 0 else 0)
 
 
+class ScoreCache:
+    """Scores of the candidates simulated in this epoch and the epoch before, by what the kernel
+    sees of each (its controller parameters, hashed) and the spawns; `evaluate` simulates only the
+    others. Two epochs are kept: elites and unmutated children come from the previous one."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        self.current: dict[tuple, np.ndarray] = {}
+        self.previous: dict[tuple, np.ndarray] = {}
+        self.hits = 0  # candidates served from the cache this epoch
+
+    def next_epoch(self) -> None:
+        self.previous, self.current = self.current, {}
+        self.hits = 0
+
+    def key(self, genome) -> bytes:
+        h = hashlib.blake2b(digest_size=16)
+        for a in self.controller.kernel_params([genome]):
+            a = np.ascontiguousarray(a)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        return h.digest()
+
+    def evaluate(self, evaluator, episode, genomes, spawns):
+        """`evaluator.evaluate(episode, genomes, spawn_seeds=spawns)`'s scores [C, S], simulating
+        each distinct unseen candidate once."""
+        spawns = tuple(int(s) for s in spawns)
+        keys = [(self.key(g), spawns) for g in genomes]
+        todo: dict[tuple, int] = {}  # key -> first candidate with it, for the keys not stored
+        for i, k in enumerate(keys):
+            if k not in self.current and k not in self.previous and k not in todo:
+                todo[k] = i
+        if todo:
+            fresh = evaluator.evaluate(episode, [genomes[i] for i in todo.values()], spawn_seeds=list(spawns)).scores
+            for k, row in zip(todo, np.asarray(fresh, dtype=float)):
+                self.current[k] = row
+        scores = np.empty((len(genomes), len(spawns)))
+        for i, k in enumerate(keys):
+            row = self.current.get(k)
+            if row is None:
+                row = self.current[k] = self.previous[k]
+            scores[i] = row
+        self.hits += len(genomes) - len(todo)
+        return SimpleNamespace(scores=scores, fitness=scores.mean(axis=1))
+
+
+def _evaluate(cache, evaluator, episode, genomes, spawns):
+    if cache is None:
+        return evaluator.evaluate(episode, genomes, spawn_seeds=spawns)
+    return cache.evaluate(evaluator, episode, genomes, spawns)
+
+
 class EpochScores(NamedTuple):
     fitness: np.ndarray  # [C] what the optimiser is told
-    episodes: int  # simulated episodes this epoch (candidates x spawns, racing included)
+    episodes: int  # evaluated episodes this epoch (candidates x spawns, racing included; cached ones too)
     spawns: list[int]  # the spawns every candidate was scored on
     scores: np.ndarray  # [C, len(spawns)] the scores on them
     raced: np.ndarray  # indices of the candidates also scored on the racing spawns
 
 
-def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
+def score_epoch(evaluator, episode, genomes, cfg, epoch: int, cache: ScoreCache | None = None) -> EpochScores:
     """Score one epoch's candidates as the run config asks (training spawns, then racing)."""
     spawns = epoch_spawns(cfg.world, epoch, int(cfg.seed), int(cfg.get("spawns_per_epoch", 0)))
-    result = evaluator.evaluate(episode, genomes, spawn_seeds=spawns)
+    result = _evaluate(cache, evaluator, episode, genomes, spawns)
     fitness = np.asarray(result.fitness, dtype=float).copy()
     episodes = len(genomes) * len(spawns)
     top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
@@ -78,7 +138,7 @@ def score_epoch(evaluator, episode, genomes, cfg, epoch: int) -> EpochScores:
     if len(raced):
         # race_fixed: the same racing spawns every epoch (a fixed validation set, no lucky draws)
         more = race_spawns(spawns, 0 if cfg.get("race_fixed", False) else epoch, int(cfg.seed), extra)
-        second = evaluator.evaluate(episode, [genomes[i] for i in raced], spawn_seeds=more)
+        second = _evaluate(cache, evaluator, episode, [genomes[i] for i in raced], more)
         fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))
         # An unraced candidate never outranks a raced one (else an elite, or the run's best, could be a
         # network never scored beyond the training spawns): the unraced scores shift down together,
