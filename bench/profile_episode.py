@@ -40,7 +40,8 @@ def _cycles(typingctx):
 
 def make_profiled(act, init):
     @njit
-    def profiled(pos0, heading0, radius, world_p, dynamics_p, sensor_p, controller_p, fitness_p, ticks, acc):
+    def profiled(pos0, heading0, radius, world_p, dynamics_p, sensor_p, controller_p, fitness_p, ticks, acc,
+                 memory_words):
         n = pos0.shape[0]
         x = pos0[:, 0].copy()
         y = pos0[:, 1].copy()
@@ -53,6 +54,7 @@ def make_profiled(act, init):
         sx = np.empty(n)
         sy = np.empty(n)
         out = np.empty(2)
+        memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
         state = init(controller_p, 0, n)
         for t in range(ticks):
             c0 = _cycles()
@@ -62,7 +64,7 @@ def make_profiled(act, init):
             c2 = _cycles()
             collide(world_p, x, y, n, sx, sy)
             c3 = _cycles()
-            sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t)
+            sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t, memory)
             c4 = _cycles()
             tick(fitness_p, x, y, hx, hy, n, out)
             c5 = _cycles()
@@ -109,11 +111,12 @@ def main() -> None:
     ps = (float(ep.world.radius), ep.world.kernel_params(), ep.dynamics.kernel_params(), ep.sensor.kernel_params(),
           ep.controller.kernel_params(genomes), ep.fitness.kernel_params(), ticks)
     acc = np.zeros(6, np.uint64)
-    profiled(pos[0], head[0], *ps, acc)  # compile
+    ps = ps + (acc, int(getattr(ep.sensor, "memory", 0)))
+    profiled(pos[0], head[0], *ps)  # compile
     acc[:] = 0
     wall = time.perf_counter()
     for s in range(args.episodes):
-        profiled(pos[s], head[s], *ps, acc)
+        profiled(pos[s], head[s], *ps)
     wall = time.perf_counter() - wall
     total_cycles = float(acc[:5].sum())
     overhead = float(acc[5])

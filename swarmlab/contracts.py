@@ -17,6 +17,9 @@ agent pays one sin / cos per tick):
     world.collide(p, x, y, n, sx, sy)              push overlapping bodies apart (sx, sy: scratch of n)
     dynamics.step(p, x, y, heading, hx, hy, v, w, n) move and turn; leave hx, hy = cos, sin(heading)
     sensor.sense(p, x, y, hx, hy, radius, n, reading, noise_key, tick)  write reading[i] in 0 .. n_values-1
+                                                   (a sensor with `memory = k > 0` also gets a last
+                                                   argument memory: int64[k n], -1 at the start of
+                                                   each episode, kept across its ticks, the sensor's own)
     controller.init(p, c, n) -> state              per-episode state of candidate c (any numba value)
     controller.act(p, state, c, reading, v, w, n)  write the controls v[i], w[i] from last tick's reading
     controller.make_act(encode, decode) -> act     instead of `act`, for controllers with `uses_codec`
@@ -80,9 +83,11 @@ class Dynamics(KernelPart):
 
 
 class Sensor(KernelPart):
-    """Sensing. Context: `world`. Readings are integers 0 .. n_values - 1."""
+    """Sensing. Context: `world`. Readings are integers 0 .. n_values - 1. `memory`: int64
+    words per agent the episode keeps for `sense` across ticks (0: `sense` gets no memory)."""
 
     n_values: int = 2
+    memory: int = 0
     kernel_functions = ("sense",)
 
 

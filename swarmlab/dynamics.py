@@ -55,6 +55,11 @@ def step(p, x, y, heading, hx, hy, v, w, n):
         x[i] += vi * hx[i] * dt
         y[i] += vi * hy[i] * dt
         if wi != 0.0:
-            heading[i] += wi * dt
-            hx[i] = math.cos(heading[i])
-            hy[i] = math.sin(heading[i])
+            h = heading[i] + wi * dt
+            heading[i] = h
+            # cos and sin of one value next to each other: LLVM fuses them into one sincos call
+            # (glibc's sincos gives the bits of its sin and cos)
+            c = math.cos(h)
+            s = math.sin(h)
+            hx[i] = c
+            hy[i] = s

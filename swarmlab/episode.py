@@ -62,12 +62,13 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, spawn_key, radius,
         reading = np.zeros(n, np.int64)
         sx = np.empty(n)
         sy = np.empty(n)
+{sensor_memory}
         state = controller_init(controller_p, c, n)
         for t in range(n_ticks):
             controller_act(controller_p, state, c, reading, v, w, n)
             dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
             world_collide(world_p, x, y, n, sx, sy)
-            sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, spawn_key[s], t)
+            sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, spawn_key[s], t{sensor_memory_arg})
             fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
             if record:
                 for i in range(n):
@@ -99,15 +100,21 @@ def _source_digest(module_name: str) -> bytes:
 _KERNELS: dict[str, object] = {}
 
 
-def kernel_source(modules: dict[str, str], uses_codec: bool) -> str:
-    """The generated module's text for these component modules (group -> kernel_module)."""
+SENSOR_MEMORY = "        sensor_memory = np.full({words} * n, -1, np.int64)"
+
+
+def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0) -> str:
+    """The generated module's text for these component modules (group -> kernel_module);
+    `sensor_memory`: the sensor's `memory` (int64 words per agent kept across ticks)."""
     act = (CODEC_ACT if uses_codec else PLAIN_ACT).format(**modules)
-    return TEMPLATE.format(controller_import=act, **modules)
+    memory = SENSOR_MEMORY.format(words=int(sensor_memory)) if sensor_memory > 0 else ""
+    return TEMPLATE.format(controller_import=act, sensor_memory=memory,
+                           sensor_memory_arg=", sensor_memory" if sensor_memory > 0 else "", **modules)
 
 
-def assemble_kernel(modules: dict[str, str], uses_codec: bool):
+def assemble_kernel(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0):
     """The batch kernel for these component modules (compiled on first call, cached on disk)."""
-    source = kernel_source(modules, uses_codec)
+    source = kernel_source(modules, uses_codec, sensor_memory)
     h = hashlib.sha256(source.encode())
     h.update(source_key().encode())  # swarmlab itself (functions the components inline)
     for name in sorted(set(modules.values())):
@@ -156,7 +163,7 @@ class Episode:
                    "fitness": fitness.kernel_module}
         if controller.uses_codec:
             modules.update(encoder=encoder.kernel_module, decoder=decoder.kernel_module)
-        self.kernel = assemble_kernel(modules, controller.uses_codec)
+        self.kernel = assemble_kernel(modules, controller.uses_codec, int(getattr(sensor, "memory", 0)))
 
     def run_jobs(self, controller_params, job_candidate, job_spawn, spawn_seeds, record=False):
         """Run explicit (candidate, spawn) jobs; returns series [J, T, K] and trajectory."""

@@ -54,6 +54,7 @@ class BinaryConeConfig:
 class BinaryCone(Sensor):
     kernel_module = "swarmlab.sensors"
     n_values = 2  # h in {0, 1}
+    memory = 1  # the agent each one saw last tick (the grid path tests it first)
 
     def __init__(self, cfg: BinaryConeConfig, world=None, **_):
         self.cfg = cfg
@@ -230,7 +231,19 @@ def _noisy(p, hit, noise_key, tick, i):
 
 
 @njit(cache=True)
-def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
+def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory=None):
+    """Write every agent's reading. `memory` (int64[n], -1 at the start of an episode and kept
+    across its ticks, see `BinaryCone.memory`) is where the grid path notes the agent each one
+    saw, to test that one first next tick. A reading is an OR over the other agents, so the
+    order of the tests cannot change it: the readings are the same with or without memory."""
+    if memory is None:
+        _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, np.empty(0, np.int64))
+    else:
+        _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
+
+
+@njit(cache=True, inline="always")
+def _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory):
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
@@ -240,7 +253,7 @@ def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
     wedge = cos_half >= 0.0
     slack = radius + 1e-9 * (1.0 + rng + radius)
     if n >= GRID_MIN_AGENTS and p.shape[0] > _TABLE and radius <= p[_TABLE + 1]:
-        _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick)
+        _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
         return
     for i in range(n):
         hx = hx_all[i]
@@ -256,11 +269,20 @@ def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
         reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit
 
 
+@njit(cache=True, inline="always")
+def _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack):
+    """Does agent i still see the agent it saw last tick (memory[i], -1 for none)?"""
+    m = memory[i]
+    return (m >= 0 and m < x.shape[0] and m != i
+            and _visible(x[m] - xi, y[m] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack))
+
+
 @njit(cache=True)
-def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
-    """`sense` through cell lists: per agent, the cells of its heading bin, nearest first,
-    stopping at the first body seen (the same predicate on every pair it tests; the pairs it
-    skips cannot be seen, so the readings equal the all-pairs loop's)."""
+def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory):
+    """`sense` through cell lists: per agent, first the agent it saw last tick (with `memory`),
+    then the cells of its heading bin, nearest first, stopping at the first body seen (the same
+    predicate on every pair it tests; the pairs it skips cannot be seen, so the readings equal
+    the all-pairs loop's)."""
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
@@ -269,6 +291,7 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
     reach2 = (rng + radius) * (rng + radius)
     wedge = cos_half >= 0.0
     slack = radius + 1e-9 * (1.0 + rng + radius)
+    remember = memory.shape[0] >= n
     n_bins = int(p[_TABLE + 2])
     ptr0 = _TABLE + 3
     cells0 = ptr0 + n_bins + 1
@@ -282,6 +305,10 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
         hy = hy_all[i]
         xi = gx[pi]
         yi = gy[pi]
+        if remember and _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
+                                     wedge, slack):
+            reading[i] = _noisy(p, 1, noise_key, tick, i) if noisy else 1
+            continue
         k_bin = int(_pseudo_angle(hx, hy) * scale)
         if k_bin >= n_bins:
             k_bin = n_bins - 1
@@ -289,6 +316,7 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
         ri = gcy[pi]
         forward = hx >= 0.0
         hit = 0
+        seen = -1
         for e in range(int(p[ptr0 + k_bin]), int(p[ptr0 + k_bin + 1])):
             ty = ri + np.int64(p[cells0 + 3 * e])
             lo_x = ci + np.int64(p[cells0 + 3 * e + 1])
@@ -305,9 +333,12 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
                     if _visible(gx[pos] - xi, gy[pos] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
                                 wedge, slack):
                         hit = 1
+                        seen = order[pos]
                         break
                 if hit == 1:
                     break
             if hit == 1:
                 break
+        if remember:
+            memory[i] = seen
         reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit

@@ -63,7 +63,10 @@ class PlaneWorld(World):
         self.spawn_seeds = list(cfg.spawn_seeds)
 
     def kernel_params(self) -> np.ndarray:
-        return np.array([self.cfg.agent_radius, float(self.cfg.collision_passes), cell_size(2.0 * self.cfg.agent_radius)])
+        """[r, passes, grid cell side, skin of the neighbour list] (`resolve_collisions_grid`)."""
+        diameter = 2.0 * self.cfg.agent_radius
+        return np.array([self.cfg.agent_radius, float(self.cfg.collision_passes),
+                         cell_size(diameter * (1.0 + SKIN)), diameter * SKIN])
 
     def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
         """Start poses for each spawn seed: positions [S, N, 2] and headings [S, N]."""
@@ -134,66 +137,57 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
             y[i] += dy[i]
 
 
+# Skin of the neighbour list of `resolve_collisions_grid`, in body diameters: the list holds
+# the pairs closer than 2r (1 + SKIN); it stays valid while no body has moved SKIN r / 2.
+SKIN = 0.5
+
+
 @njit(cache=True, fastmath=False)
-def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, grid, active, mark, keys):
+def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, grid):
     """`resolve_collisions` through cell lists, with bit-identical results.
 
-    The pairs are the same: an overlapping pair lies in adjacent cells of side >= 2r, and
-    from the second pass on it has a member that was pushed in the pass before (two bodies
-    that were not pushed kept their distance), so the search starts only from those. The
-    pushes are summed in the all-pairs loop's order, pairs (i < j) ascending, which gives
-    every agent its partners in ascending index.
-    Scratch: `grid` (`swarmlab.grid.new_grid(n, cell_size(2r))`), `active` (int64[n]),
-    `mark` (uint8[n], zero), `keys` (int64, grown when a pass finds more pairs). Returns keys."""
+    A neighbour list holds every pair (i < j) closer than near = 2r + skin, found through a
+    grid of cells of side >= near (`grid`: `swarmlab.grid.new_grid(n, cell_size(2r + skin))`)
+    and ordered as the all-pairs loop visits them (i, then j, ascending). Every pass tests the
+    listed pairs at the current positions and sums the pushes in that order, so each body gets
+    its partners in ascending index, as in the all-pairs loop. A pair that overlaps now was
+    closer than 2r + D_i + D_j when the list was made (D: how far each body has moved since), so
+    the list holds it while every D < skin / 4; past that, the list is made again.
+    Scratch `dx`, `dy`: float64[n]."""
     min_d = 2.0 * radius
     min_d2 = min_d * min_d
-    order, gx, gy, gcx, gcy, acx, acy = grid[3:]
-    n_active = n
+    near = min_d + skin
+    near2 = near * near
+    reach = 0.25 * skin  # the most any body may move before the list is made again
+    x0 = np.empty(n)
+    y0 = np.empty(n)
+    pair_i = np.empty(4 * n, np.int64)
+    pair_j = np.empty(4 * n, np.int64)
+    n_near = -1  # no list yet
     for i in range(n):
-        active[i] = i
         dx[i] = 0.0
         dy[i] = 0.0
+    hits = np.empty(0, np.int64)
     for _ in range(passes):
-        build(grid, x, y, n)
-        for q in range(n_active):
-            mark[active[q]] = 1
-        n_pairs = 0
-        for q in range(n_active):
-            k = active[q]
-            xk = x[k]
-            yk = y[k]
-            ck = acx[k]
-            rk = acy[k]
-            for ty in range(rk - 1, rk + 2):
-                a0, a1, b0, b1 = row_slices(grid, ck - 1, ck + 1, ty)
-                for seg in range(2):
-                    lo, hi = (a0, a1) if seg == 0 else (b0, b1)
-                    for pos in range(lo, hi):
-                        cx = gcx[pos]
-                        if gcy[pos] != ty or cx < ck - 1 or cx > ck + 1:
-                            continue
-                        m = order[pos]
-                        if m == k or (m < k and mark[m] == 1):  # two searched agents: found from the lower
-                            continue
-                        ex = gx[pos] - xk
-                        ey = gy[pos] - yk
-                        if ex * ex + ey * ey < min_d2:  # the all-pairs test (sign-symmetric)
-                            if n_pairs == keys.shape[0]:
-                                grown = np.empty(2 * n_pairs + 16, np.int64)
-                                grown[:n_pairs] = keys
-                                keys = grown
-                            keys[n_pairs] = min(k, m) * n + max(k, m)
-                            n_pairs += 1
-        for q in range(n_active):
-            mark[active[q]] = 0
-        if n_pairs == 0:
-            return keys
-        keys[:n_pairs].sort()
-        for q in range(n_pairs):
-            i = keys[q] // n
-            j = keys[q] - i * n
-            mark[i] = 1
-            mark[j] = 1
+        if n_near < 0:
+            n_near, pair_i, pair_j = _near_pairs(x, y, n, near2, grid, pair_i, pair_j)
+            for m in range(n):
+                x0[m] = x[m]
+                y0[m] = y[m]
+            if hits.shape[0] < n_near:
+                hits = np.empty(n_near, np.int64)
+        n_hits = 0
+        for e in range(n_near):  # branch-free: which listed pairs overlap, in list order
+            i = pair_i[e]
+            j = pair_j[e]
+            ex = x[j] - x[i]
+            ey = y[j] - y[i]
+            hits[n_hits] = e
+            n_hits += ex * ex + ey * ey < min_d2
+        for q in range(n_hits):
+            e = hits[q]
+            i = pair_i[e]
+            j = pair_j[e]
             ex = x[j] - x[i]
             ey = y[j] - y[i]
             d = math.sqrt(ex * ex + ey * ey)
@@ -208,17 +202,87 @@ def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, grid, active, mark,
             dy[i] -= half * uy
             dx[j] += half * ux
             dy[j] += half * uy
-        n_active = 0
+        any_overlap = n_hits > 0
+        if not any_overlap:
+            return
+        moved = 0.0
         for m in range(n):
             x[m] += dx[m]
             y[m] += dy[m]
             dx[m] = 0.0
             dy[m] = 0.0
-            if mark[m] == 1:
-                mark[m] = 0
-                active[n_active] = m
-                n_active += 1
-    return keys
+            moved = max(moved, abs(x[m] - x0[m]) + abs(y[m] - y0[m]))  # >= the distance moved
+        if not moved < reach:
+            n_near = -1
+
+
+@njit(cache=True)
+def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
+    """The pairs (i < j) with |x_j - x_i|^2 < near2, ordered by i then j, as (count, i's, j's)
+    (the arrays grown when needed). Cells of side >= sqrt(near2): each pair is found once, from
+    the agent whose cell comes first (its own cell, later slots; the next cell of its row; the
+    three cells of the next row)."""
+    build(grid, x, y, n)
+    order, gx, gy, gcx, gcy = grid[3:8]
+    count = np.zeros(n + 1, np.int64)
+    n_pairs = 0
+    for pos in range(n):
+        k = order[pos]
+        xk = gx[pos]
+        yk = gy[pos]
+        ck = gcx[pos]
+        rk = gcy[pos]
+        for row in range(2):
+            ty = rk + row
+            lo_x = ck - row
+            a0, a1, b0, b1 = row_slices(grid, lo_x, ck + 1, ty)
+            if row == 0:
+                a0 = pos + 1  # own bucket: the slots before this one found it already
+            hi_x = ck + 1
+            for seg in range(2):
+                lo, hi = (a0, a1) if seg == 0 else (b0, b1)
+                for q in range(lo, hi):
+                    cx = gcx[q]
+                    if gcy[q] != ty or cx < lo_x or cx > hi_x:
+                        continue
+                    ex = gx[q] - xk
+                    ey = gy[q] - yk
+                    if ex * ex + ey * ey < near2:
+                        if n_pairs == pair_i.shape[0]:
+                            grown_i = np.empty(2 * n_pairs + 16, np.int64)
+                            grown_j = np.empty(2 * n_pairs + 16, np.int64)
+                            grown_i[:n_pairs] = pair_i[:n_pairs]
+                            grown_j[:n_pairs] = pair_j[:n_pairs]
+                            pair_i = grown_i
+                            pair_j = grown_j
+                        m = order[q]
+                        pair_i[n_pairs] = min(k, m)
+                        pair_j[n_pairs] = max(k, m)
+                        count[min(k, m) + 1] += 1
+                        n_pairs += 1
+    # order by i (counting sort), then by j within each i (insertion sort: a few partners each)
+    for i in range(n):
+        count[i + 1] += count[i]
+    sorted_j = np.empty(n_pairs, np.int64)
+    for e in range(n_pairs):
+        i = pair_i[e]
+        sorted_j[count[i]] = pair_j[e]
+        count[i] += 1
+    lo = 0
+    for i in range(n):  # count[i] is now the end of i's partners
+        hi = count[i]
+        for a in range(lo + 1, hi):
+            v = sorted_j[a]
+            b = a - 1
+            while b >= lo and sorted_j[b] > v:
+                sorted_j[b + 1] = sorted_j[b]
+                b -= 1
+            sorted_j[b + 1] = v
+        for e in range(lo, hi):
+            pair_i[e] = i
+            pair_j[e] = sorted_j[e]
+        lo = hi
+    return n_pairs, pair_i, pair_j
 
 
 @njit(cache=True)
@@ -228,5 +292,4 @@ def collide(p, x, y, n, sx, sy):
     if n < GRID_MIN_AGENTS or radius <= 0.0:
         resolve_collisions(x, y, n, radius, passes, sx, sy)
     else:
-        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, new_grid(n, p[2]), np.empty(n, np.int64),
-                                np.zeros(n, np.uint8), np.empty(4 * n, np.int64))
+        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, p[3], new_grid(n, p[2]))

@@ -78,10 +78,11 @@ def test_small_swarms_sense_like_the_reference():
         np.testing.assert_array_equal(got, want)
 
 
+@pytest.mark.parametrize("skin", [world.SKIN * 2 * R, 1e-4 * R])  # tiny: the list is made again every pass
 @pytest.mark.parametrize("on_borders", [False, True])
-def test_grid_collisions_equal_all_pairs(on_borders):
+def test_grid_collisions_equal_all_pairs(on_borders, skin):
     rng = np.random.default_rng(7 + on_borders)
-    h = grid.cell_size(2 * R)
+    h = grid.cell_size(2 * R + skin)
     overlaps = 0
     for _ in range(30):
         n = int(rng.integers(grid.GRID_MIN_AGENTS, 500))
@@ -93,8 +94,7 @@ def test_grid_collisions_equal_all_pairs(on_borders):
         passes = int(rng.integers(1, 5))
         xa, ya, xg, yg = x.copy(), y.copy(), x.copy(), y.copy()
         world.resolve_collisions(xa, ya, n, R, passes, np.empty(n), np.empty(n))
-        world.resolve_collisions_grid(xg, yg, n, R, passes, np.empty(n), np.empty(n), grid.new_grid(n, h),
-                                      np.empty(n, np.int64), np.zeros(n, np.uint8), np.empty(4, np.int64))
+        world.resolve_collisions_grid(xg, yg, n, R, passes, np.empty(n), np.empty(n), skin, grid.new_grid(n, h))
         np.testing.assert_array_equal(xg, xa)
         np.testing.assert_array_equal(yg, ya)
         overlaps += int(np.any(xa != x))
@@ -130,3 +130,27 @@ def test_grid_lists_every_agent_once_in_its_cell():
         for k in range(start[b], start[b + 1]):
             assert grid.bucket(gcx[k], gcy[k], ms) == b
         assert list(order[start[b]:start[b + 1]]) == sorted(order[start[b]:start[b + 1]])
+
+
+@pytest.mark.parametrize("mode", ["body", "centre"])
+def test_grid_sensing_with_memory_equals_all_pairs(mode):
+    """Whatever the memory holds (stale, random, out of range, the agent itself), the readings
+    are the all-pairs ones; over a moving scene, the memory carried from tick to tick."""
+    rng = np.random.default_rng(11 + (mode == "body"))
+    cone = BinaryCone(BinaryConeConfig(mode=mode, fov=0.4, range=3.6))
+    cone.radius = R
+    p = cone.kernel_params()
+    n = 300
+    x, y, heading = scene(rng, n, 6.0, True, p[7])
+    memory = rng.integers(-3, n + 3, n)
+    memory[:5] = np.arange(5)
+    for t in range(30):
+        hx, hy = np.cos(heading), np.sin(heading)
+        got, want = np.empty(n, np.int64), np.empty(n, np.int64)
+        sensors.sense(p, x, y, hx, hy, R, n, got, 0, t, memory)
+        reference_sense(p, x, y, hx, hy, R, n, want)
+        np.testing.assert_array_equal(got, want)
+        x += 0.05 * hx
+        y += 0.05 * hy
+        heading += rng.normal(0, 0.2, n)
+    assert np.any(memory >= 0)
