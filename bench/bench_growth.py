@@ -7,7 +7,9 @@ sharing the machine do not count), minimum over repeats, after a warm-up call. T
 square grows with N to keep the paper's density (10 agents on 1.2 m x 1.2 m); the symbolic
 miller genome drives every robot unless stated. Writes a table (stdout and OUT.md), a
 log-log plot (OUT.png) and the fitted exponent of time per episode against N (least squares
-on log-log, N >= 100) and the ratio of the cost per agent-tick at N = 1000 to N = 10.
+on log-log, N >= 100) and the ratio of the cost per agent-tick at N = 1000 to N = 10. That
+ratio is also measured on its own, N = 10 and N = 1000 alternating for --ratio-rounds rounds
+(the minimum of each side): a shared machine whose speed drifts then slows both alike.
 """
 from __future__ import annotations
 
@@ -54,6 +56,7 @@ def main() -> None:
     ap.add_argument("--max-agents", type=int, default=10000)
     ap.add_argument("--out", default="bench_growth")
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--ratio-rounds", type=int, default=5, help="alternating N = 10 / N = 1000 rounds (0: off)")
     args = ap.parse_args()
     numba.set_num_threads(1)
     rep = 1 if args.quick else 3
@@ -100,6 +103,15 @@ def main() -> None:
     ratio = per.get(1000, float("nan")) / per[10]
     summary = (f"fitted exponent (time per episode ~ N^k, N >= 100): k = {slope:.2f}; "
                f"cost per agent-tick at N = 1000 / N = 10: {ratio:.2f}")
+    if args.ratio_rounds > 0 and args.max_agents >= 1000:
+        small, large = episode(10), episode(1000)
+        g_small, g_large = np.repeat(miller, 200, axis=0), np.repeat(miller, 20, axis=0)
+        best = {10: math.inf, 1000: math.inf}
+        for _ in range(args.ratio_rounds):
+            best[10] = min(best[10], seconds(small, g_small, 1) / (200 * 10 * 1000))
+            best[1000] = min(best[1000], seconds(large, g_large, 1) / (20 * 1000 * 1000))
+        summary += (f"\nalternating, {args.ratio_rounds} rounds: {1e9 * best[10]:.1f} / {1e9 * best[1000]:.1f} ns per "
+                    f"agent-tick at N = 10 / 1000: x{best[1000] / best[10]:.2f}")
     print(summary)
 
     out = Path(args.out)
