@@ -189,7 +189,8 @@ class Optimizer(Component):
 
 
 class Evaluator(Component):
-    """Where the compiled batches run. Context: none."""
+    """Where the compiled batches run. Context: none. In a run, `evaluate` gets only the
+    candidates the score cache (`swarmlab.spawns.ScoreCache`) has not scored yet."""
 
     required = ("evaluate",)
 

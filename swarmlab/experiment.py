@@ -135,6 +135,7 @@ class Experiment:
             "epoch": self.epoch,
             "episodes": self.episodes,
             "optimizer": self.optimizer.state(),
+            "score_cache": self.score_cache.state() if self.score_cache is not None else None,
             "wall_seconds": self.wall_seconds(),
             "run_id": self.run_id,
             "config": self.config_dict(),
@@ -152,6 +153,8 @@ class Experiment:
             raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
         self.epoch = self.checkpoint_epoch = int(state["epoch"])
         self.episodes = int(state.get("episodes", 0))
+        if self.score_cache is not None:
+            self.score_cache.restore(state.get("score_cache"))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
         self.run_id = state.get("run_id")
         # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too

@@ -33,7 +33,8 @@ SUMMARY = "summary.json"
 LOCK = ".swarmlab.lock"
 OUTPUTS = (HISTORY, "best_genome.json", "best_network.json", "figures", "outcmaes", "checkpoint.pkl")
 # config keys that may change between the start of a run and its resume
-RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "hydra", "logger", "evaluator"}
+RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
+                  "logger", "evaluator"}
 
 
 def checkpoint_path(resume: Any) -> Path:

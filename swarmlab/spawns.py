@@ -74,6 +74,13 @@ class ScoreCache:
         self.previous: dict[tuple, np.ndarray] = {}
         self.hits = 0  # candidates served from the cache this epoch
 
+    def state(self) -> dict:
+        """This epoch's entries, for the checkpoint (a resumed run then serves the same hits)."""
+        return {"current": dict(self.current)}
+
+    def restore(self, state: dict | None) -> None:
+        self.current, self.previous, self.hits = dict((state or {}).get("current", {})), {}, 0
+
     def next_epoch(self) -> None:
         self.previous, self.current = self.current, {}
         self.hits = 0

@@ -140,7 +140,16 @@ def test_optimizer_evaluator_logger_plugins(tmp_path):
     assert s["stop_reason"] == "fixed done" and s["epochs"] == 2  # the optimiser's own stop rule
     assert s["best_genome"]["genome"] == [0.5] * 4
     assert s["best_fitness"] == pytest.approx(spawn_mean_radius(), rel=1e-12)  # zero controls: no motion
-    assert (tmp_path / "evals.txt").read_text().split() == ["3", "3"]  # two epochs of the fixed population
+    # the fixed population is three copies of one genome: the score cache simulates it once
+    assert (tmp_path / "evals.txt").read_text().split() == ["1"]
     events = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
     assert [e["event"] for e in events] == ["start", "epoch", "epoch", "finish"]
+    assert [h["cached"] for h in history(tmp_path)] == [2, 3]
+    # without the cache the evaluator gets every candidate of both epochs
+    again = tmp_path / "uncached"
+    again.mkdir()
+    swarmlab(again, d, [*args[:2], f"evaluator.path={again / 'evals.txt'}", "logger=none", *args[5:],
+                        "cache_scores=false"])
+    assert (again / "evals.txt").read_text().split() == ["3", "3"]
+    assert summary(again)["best_fitness"] == s["best_fitness"]
     assert events[-1]["status"] == "FINISHED" and math.isclose(events[1]["best"], spawn_mean_radius(), rel_tol=1e-12)

@@ -82,3 +82,23 @@ def test_runs_are_the_same_with_and_without_the_cache(tmp_path):
     assert [h["fitness"] for h in hist["true"]] == [h["fitness"] for h in hist["false"]]
     assert [h["episodes"] for h in hist["true"]] == [h["episodes"] for h in hist["false"]] == [20] * 4
     assert sum(h["cached"] for h in hist["true"]) > 0 and "cached" not in hist["false"][0]
+
+
+def test_checkpointed_cache_serves_the_same_hits():
+    """The cache rides in the checkpoint: a resumed run's next epoch finds what the straight run finds."""
+    import pickle
+
+    episode, ev = _setup([])
+    cache = ScoreCache(episode.controller)
+    g = [np.array([0.8, 0.5, 0.85, 0.4])]
+    cache.evaluate(ev, episode, g, [0])
+    resumed = ScoreCache(episode.controller)
+    resumed.restore(pickle.loads(pickle.dumps(cache.state())))
+    resumed.next_epoch()
+    got = resumed.evaluate(ev, episode, g, [0])
+    assert ev.simulated == 1 and resumed.hits == 1
+    np.testing.assert_array_equal(got.scores, episode.run(g, [0]).scores)
+    resumed.restore(None)  # a checkpoint of a run without the cache
+    resumed.next_epoch()
+    resumed.evaluate(ev, episode, g, [0])
+    assert ev.simulated == 2
