@@ -20,7 +20,14 @@ import numpy as np
 
 from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
 from swarmlab.snn.network import Network
-from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, reset_state, run_cycles
+from swarmlab.snn.processor import (
+    ENCODER_CHARGE,
+    apply_spike,
+    compile_networks,
+    new_state,
+    reset_state,
+    run_cycles,
+)
 
 DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data" / "networks"
 NETWORKS = ["authors_mill_7node.json", "authors_mill_52node.json"]
@@ -67,11 +74,11 @@ def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int, lo
     arrays = compile_networks([net])
     counts = np.zeros((sensors.shape[0], 4), np.int64)
     if lockstep:
-        run = lambda s: _episode_lockstep(arrays, 0, s, pre, 10, counts)  # noqa: E731
+        run = lambda s: _episode_lockstep(arrays, 0, s, pre, 10, counts)
     else:
         state = new_state(arrays, 0, sensors.shape[0])
-        run = lambda s: _episode(arrays, 0, state, s, pre, 10, counts)  # noqa: E731
-    spikes = run(sensors[:, :10])  # warm-up (compile)
+        run = lambda s: _episode(arrays, 0, state, s, pre, 10, counts)
+    spikes = run(np.ascontiguousarray(sensors[:, :10]))  # warm-up (compile, same array layout as timed)
     best = np.inf
     for _ in range(repeats):
         t0 = time.process_time()

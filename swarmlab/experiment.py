@@ -202,7 +202,7 @@ class Experiment:
                     if len(scored.raced):
                         # the optimiser ranked by the racing means (unraced shifted below them); the
                         # history keeps every candidate's plain score on the epoch's spawns
-                        extra.update(raced=int(len(scored.raced)), raced_best=float(scored.fitness[scored.raced].max()))
+                        extra.update(raced=len(scored.raced), raced_best=float(scored.fitness[scored.raced].max()))
                     times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                              "wall_seconds": self.wall_seconds()}
                     record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)

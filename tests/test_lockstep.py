@@ -16,7 +16,13 @@ import pytest
 
 from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
-from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, run_cycles
+from swarmlab.snn.processor import (
+    ENCODER_CHARGE,
+    apply_spike,
+    compile_networks,
+    new_state,
+    run_cycles,
+)
 
 DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data"
 GOLDEN = Path(__file__).resolve().parent / "data" / "golden" / "caspian_authors_networks.json"

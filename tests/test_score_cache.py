@@ -63,7 +63,7 @@ def test_networks_keyed_by_everything_the_kernel_sees():
     cache = ScoreCache(episode.controller)
     net = episode.controller.template()
     copy, other = net.copy(), net.copy()
-    nid = sorted(other.nodes)[0]
+    nid = min(other.nodes)
     other.nodes[nid] = [other.nodes[nid][0] + 1, *other.nodes[nid][1:]]  # one threshold differs
     got = cache.evaluate(ev, episode, [net, copy, other], [0])
     assert ev.simulated == 2 and cache.hits == 1
