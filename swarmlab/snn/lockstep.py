@@ -38,7 +38,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, ring_size
+from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
 EVENT = np.int64(1 << 40)
 _HALF_EVENT = np.int64(1 << 39)
@@ -59,9 +59,7 @@ class Lockstep(NamedTuple):
 @nb.njit(cache=True)
 def new_lockstep(net, c, n_agents):
     """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c."""
-    M = max(1, net.n_nodes[c])
-    W = (M + 63) >> 6
-    R = ring_size(net.max_delay[c])
+    M, W, R = state_sizes(net, c)
     return Lockstep(
         np.zeros((M, n_agents), np.int64),
         np.full((M, n_agents), -1, np.int64),
@@ -91,6 +89,20 @@ def lockstep_spike(net, c, st, a, input_index, offset, charge):
     _mark(st.ring_any[slot], m)
 
 
+@nb.njit(cache=True, inline="always")
+def _lump_leak(q, gap, lk, tau, step, x86_wrap):
+    """`swarmlab.snn.processor._leak` in branch-free form (it vectorises): the 17-entry table
+    covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32)."""
+    s = gap >> lk
+    mag = q if q >= 0 else -q
+    mag = (mag * LEAK_LUT17[(tau - (gap & (tau - 1))) * step]) >> 10
+    if x86_wrap:
+        mag = mag >> (s & 31)
+    else:
+        mag = (mag >> min(s, 63)) if s < 32 else 0
+    return mag if q >= 0 else -mag
+
+
 @nb.njit(cache=True, error_model="numpy")
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o."""
@@ -98,7 +110,6 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     counts[:, :] = 0
     mask = np.uint64(st.ring.shape[0] - 1)
     n_words = st.queued_any.shape[0]
-    lut = LEAK_LUT17
     charge = st.charge
     last = st.last_event
     queued = st.queued
@@ -140,43 +151,22 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                 lk = net.leak[c, m]
                 thr = net.threshold[c, m]
                 q_any = np.int64(0)
-                if lk >= 0:
-                    tau = np.int64(1) << lk
-                    step = np.int64(16) >> lk
-                    for a in range(n_agents):
-                        v = ring[slot, m, a]
-                        ring[slot, m, a] = 0
-                        n_ev = (v + _HALF_EVENT) >> 40
-                        q = charge[m, a]
-                        # Caspian's lump leak over the gap since the last event (run_cycles' _leak)
-                        gap = t - last[m, a]
-                        s = gap >> lk
-                        mag = q if q >= 0 else -q
-                        mag = (mag * lut[(tau - (gap & (tau - 1))) * step]) >> 10
-                        if x86_wrap:
-                            mag = mag >> (s & 31)
-                        else:
-                            mag = (mag >> min(s, 63)) if s < 32 else 0
-                        q = mag if q >= 0 else -mag
-                        q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
-                        has = n_ev != 0
-                        charge[m, a] = q if has else charge[m, a]
-                        last[m, a] = t if has else last[m, a]
-                        f = np.int64(has) & np.int64(q > thr)
-                        queued[m, a] = f
-                        q_any |= f
-                else:
-                    for a in range(n_agents):
-                        v = ring[slot, m, a]
-                        ring[slot, m, a] = 0
-                        n_ev = (v + _HALF_EVENT) >> 40
-                        q = min(max(charge[m, a], INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
-                        has = n_ev != 0
-                        charge[m, a] = q if has else charge[m, a]
-                        last[m, a] = t if has else last[m, a]
-                        f = np.int64(has) & np.int64(q > thr)
-                        queued[m, a] = f
-                        q_any |= f
+                tau = np.int64(1) << max(lk, 0)
+                step = np.int64(16) >> max(lk, 0)
+                for a in range(n_agents):  # LLVM unswitches the loop-invariant leak test
+                    v = ring[slot, m, a]
+                    ring[slot, m, a] = 0
+                    n_ev = (v + _HALF_EVENT) >> 40
+                    q = charge[m, a]
+                    if lk >= 0:
+                        q = _lump_leak(q, t - last[m, a], lk, tau, step, x86_wrap)
+                    q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
+                    has = n_ev != 0
+                    charge[m, a] = q if has else charge[m, a]
+                    last[m, a] = t if has else last[m, a]
+                    f = np.int64(has) & np.int64(q > thr)
+                    queued[m, a] = f
+                    q_any |= f
                 any_q |= np.uint64(q_any != 0) << j
             st.queued_any[wd] = any_q
         t += 1

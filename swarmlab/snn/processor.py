@@ -201,13 +201,18 @@ def ring_size(max_delay):
 
 
 @nb.njit(cache=True)
+def state_sizes(net, c):
+    """(neurons M, bit-set words W, ring slots R) of network c's own state, not the batch's largest."""
+    M = max(1, net.n_nodes[c])
+    return M, (M + 63) >> 6, ring_size(net.max_delay[c])
+
+
+@nb.njit(cache=True)
 def new_state(net, c, n_agents):
     """Fresh state (all charges 0, nothing pending, now = 0) for n_agents copies of network c.
 
     Sized for network c itself (its own neurons, its own delays), not for the batch's largest."""
-    M = max(1, net.n_nodes[c])
-    W = (M + 63) >> 6
-    R = ring_size(net.max_delay[c])
+    M, W, R = state_sizes(net, c)
     return State(
         np.zeros((n_agents, M), np.int64),
         np.full((n_agents, M), -1, np.int64),
