@@ -409,6 +409,30 @@ class Network:
         new.next_id = self.next_id
         return new
 
+    def live_part(self) -> "Network":
+        """A copy without the neurons and synapses that cannot change an output neuron's spikes.
+
+        Events start at the input neurons (spikes are applied only there) and travel along
+        synapses, so a neuron no input reaches never has an event and never fires, and a neuron
+        that reaches no output changes no output's charge. The copy keeps the neurons on some
+        input-to-output path with the synapses between them, plus every input and output neuron
+        (in order), and gives the outputs the same spikes, cycle for cycle. Evolved networks
+        carry such dead parts (EONS's add/remove mutations leave them); the episode simulates
+        only the live part. Nothing dead: the network itself is returned."""
+        forward: dict[int, list[int]] = {}
+        backward: dict[int, list[int]] = {}
+        for a, b in self.edges:
+            forward.setdefault(a, []).append(b)
+            backward.setdefault(b, []).append(a)
+        live = _reached(self.inputs, forward) & _reached(self.outputs, backward)
+        keep = live | set(self.inputs) | set(self.outputs)
+        if len(keep) == len(self.nodes) and all(a in live and b in live for a, b in self.edges):
+            return self
+        new = self.copy()
+        new.nodes = {k: v for k, v in new.nodes.items() if k in keep}
+        new.edges = {k: v for k, v in new.edges.items() if k[0] in live and k[1] in live}
+        return new
+
     # ------------------------------------------------------------------ queries
     @property
     def num_neurons(self) -> int:
@@ -437,3 +461,15 @@ class Network:
             f"Network({self.source}: {self.num_neurons} neurons, {self.num_synapses} synapses, "
             f"inputs={self.inputs}, outputs={self.outputs})"
         )
+
+
+def _reached(starts, graph: dict[int, list[int]]) -> set[int]:
+    """The nodes reachable from `starts` (included) along `graph`'s arcs."""
+    seen = set(starts)
+    todo = list(seen)
+    while todo:
+        for nxt in graph.get(todo.pop(), ()):
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return seen
