@@ -1,4 +1,4 @@
-"""`Network.live_part`: the episode simulates only the neurons and synapses on some
+"""`Network.live_graph`: the episode simulates only the neurons and synapses on some
 input-to-output path, and the outputs spike exactly as in the whole network.
 
 The reference is the per-agent processor (`run_cycles`), which tests/test_caspian_golden.py
@@ -91,7 +91,9 @@ def test_hand_built_network():
     assert sorted(live.edges) == sorted([(i, h_live), (h_live, o)])
     assert live.inputs == net.inputs and live.outputs == net.outputs
     assert net.num_neurons == 5 and net.num_synapses == 6  # the network itself is untouched
-    assert live.live_part() is live  # nothing dead left: the network itself
+    assert live.live_graph() == (set(live.nodes), list(live.edges))  # nothing dead left
+    for got, want in zip(compile_networks([net, live], live_only=True), compile_networks([live, live])):
+        np.testing.assert_array_equal(got, want)  # the episode's packing: the live part
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -112,7 +114,7 @@ def test_outputs_spike_as_in_the_whole_network(seed):
 
 def test_authors_networks():
     small = Network.load(DATA / "authors_mill_7node.json")
-    assert small.live_part() is small  # every neuron of the 7-node network is on a path
+    assert small.live_graph() == (set(small.nodes), list(small.edges))  # all on some path
     big = Network.load(DATA / "authors_mill_52node.json")
     live = big.live_part()
     assert (live.num_neurons, live.num_synapses) == (14, 22)
@@ -129,7 +131,7 @@ def test_episode_is_unchanged_and_dead_twins_share_a_score(monkeypatch):
     pruned = episode.run([big, twin], spawn_seeds=[0, 1])
     np.testing.assert_array_equal(pruned.scores[0], pruned.scores[1])
     assert ScoreCache(episode.controller).key(twin) == ScoreCache(episode.controller).key(big)
-    monkeypatch.setattr(Network, "live_part", lambda self: self)
+    monkeypatch.setattr(Network, "live_graph", lambda self: (set(self.nodes), list(self.edges)))
     whole = episode.run([big], spawn_seeds=[0, 1])
     np.testing.assert_array_equal(pruned.scores[:1], whole.scores)
     np.testing.assert_array_equal(pruned.series[:1], whole.series)

@@ -11,7 +11,7 @@ The encoder's `encode` and the decoder's `decode` are compiled into `act` by
 Genome: a `swarmlab.snn.network.Network` (TENNlab network JSON on disk). A population
 of networks is packed into padded arrays (`compile_networks`) and runs inside the same
 compiled batch episode as the symbolic controller; the episode simulates each network's
-live part (`Network.live_part`: the neurons and synapses on some input-to-output path).
+live part (`Network.live_graph`: the neurons and synapses on some input-to-output path).
 """
 from __future__ import annotations
 
@@ -70,8 +70,8 @@ class SNNController(Controller):
             )
 
     def kernel_params(self, genomes) -> tuple:
-        # only the part of each network that can change an output's spikes (exact; see live_part)
-        nets = compile_networks([g.live_part() for g in genomes])
+        # only the part of each network that can change an output's spikes (exact; Network.live_graph)
+        nets = compile_networks(list(genomes), live_only=True)
         misc = np.array([self.cfg.pre, self.v_max, self.w_max, 1.0 if self.cfg.x86_wrap else 0.0,
                          self.encoder.max_spikes, self.decoder.window])
         # a flat tuple of arrays: numba's parallel loop cannot take nested / named tuples

@@ -409,28 +409,30 @@ class Network:
         new.next_id = self.next_id
         return new
 
-    def live_part(self) -> "Network":
-        """A copy without the neurons and synapses that cannot change an output neuron's spikes.
+    def live_graph(self) -> tuple[set[int], list[tuple[int, int]]]:
+        """The neurons and synapses that can change an output neuron's spikes: (neuron ids, synapses).
 
         Events start at the input neurons (spikes are applied only there) and travel along
         synapses, so a neuron no input reaches never has an event and never fires, and a neuron
-        that reaches no output changes no output's charge. The copy keeps the neurons on some
-        input-to-output path with the synapses between them, plus every input and output neuron
-        (in order), and gives the outputs the same spikes, cycle for cycle. Evolved networks
+        that reaches no output changes no output's charge. Kept: the neurons on some
+        input-to-output path with the synapses between them, plus every input and output neuron.
+        Simulated alone, they give the outputs the same spikes, cycle for cycle. Evolved networks
         carry such dead parts (EONS's add/remove mutations leave them); the episode simulates
-        only the live part. Nothing dead: the network itself is returned."""
+        only the live part (`compile_networks(..., live_only=True)`)."""
         forward: dict[int, list[int]] = {}
         backward: dict[int, list[int]] = {}
         for a, b in self.edges:
             forward.setdefault(a, []).append(b)
             backward.setdefault(b, []).append(a)
         live = _reached(self.inputs, forward) & _reached(self.outputs, backward)
-        keep = live | set(self.inputs) | set(self.outputs)
-        if len(keep) == len(self.nodes) and all(a in live and b in live for a, b in self.edges):
-            return self
+        return live | set(self.inputs) | set(self.outputs), [k for k in self.edges if k[0] in live and k[1] in live]
+
+    def live_part(self) -> "Network":
+        """A copy holding only `live_graph()`: the same spikes on every output neuron."""
+        nodes, edges = self.live_graph()
         new = self.copy()
-        new.nodes = {k: v for k, v in new.nodes.items() if k in keep}
-        new.edges = {k: v for k, v in new.edges.items() if k[0] in live and k[1] in live}
+        new.nodes = {k: v for k, v in new.nodes.items() if k in nodes}
+        new.edges = {k: new.edges[k] for k in edges}
         return new
 
     # ------------------------------------------------------------------ queries

@@ -124,13 +124,17 @@ def local_node_ids(network: Network) -> list[int]:
     return sorted(network.nodes)
 
 
-def compile_networks(networks: Sequence[Network]) -> NetArrays:
-    """Pack a batch of networks into padded arrays (see the module docstring)."""
+def compile_networks(networks: Sequence[Network], live_only: bool = False) -> NetArrays:
+    """Pack a batch of networks into padded arrays (see the module docstring).
+
+    live_only: only each network's `live_graph()` (the outputs spike the same; the other
+    neurons' own state is not simulated)."""
     C = len(networks)
     if C == 0:
         raise ValueError("compile_networks needs at least one network")
-    M = max(1, max(n.num_neurons for n in networks))
-    E = max(1, max(n.num_synapses for n in networks))
+    graphs = [n.live_graph() if live_only else (n.nodes, list(n.edges)) for n in networks]
+    M = max(1, max(len(nodes) for nodes, _ in graphs))
+    E = max(1, max(len(edges) for _, edges in graphs))
     I = max(1, max(len(n.inputs) for n in networks))
     O = max(1, max(len(n.outputs) for n in networks))
 
@@ -149,8 +153,8 @@ def compile_networks(networks: Sequence[Network]) -> NetArrays:
     out_index = np.full((C, M), -1, np.int64)
     max_delay = np.zeros(C, np.int64)
 
-    for c, net in enumerate(networks):
-        ids = local_node_ids(net)
+    for c, (net, (nodes, edge_keys)) in enumerate(zip(networks, graphs)):
+        ids = sorted(nodes)  # local_node_ids: ascending id
         loc = {nid: k for k, nid in enumerate(ids)}
         n = len(ids)
         n_nodes[c] = n
@@ -160,7 +164,7 @@ def compile_networks(networks: Sequence[Network]) -> NetArrays:
             threshold[c, k] = thr
             leak[c, k] = lk if leak_on else -1
             axon_delay[c, k] = ad
-        edges = sorted((loc[a], loc[b], w, d) for (a, b), (w, d) in net.edges.items())
+        edges = sorted((loc[a], loc[b], *net.edges[(a, b)]) for a, b in edge_keys)
         counts = np.zeros(M, np.int64)
         md = 0
         for e, (sa, sb, w, d) in enumerate(edges):
