@@ -27,7 +27,7 @@ MILLER = [0.8, 0.5, 0.85, 0.4]
 
 
 def network_path(name: str) -> Path:
-    for base in (ROOT / "data" / "networks", NETWORKS):
+    for base in (ROOT / "swarmlab" / "data" / "networks", NETWORKS):
         if (base / name).is_file():
             return base / name
     raise FileNotFoundError(name)

@@ -24,7 +24,7 @@ MILLER = [0.8, 0.5, 0.85, 0.4]  # the symbolic miller genome, for the same-core 
 
 def network_path(name: str) -> Path:
     """The authors' network: from the repository's data/, else the shared data folder beside it."""
-    for base in (ROOT / "data" / "networks", ROOT.parent / "shared" / "data" / "networks"):
+    for base in (ROOT / "swarmlab" / "data" / "networks", ROOT.parent / "shared" / "data" / "networks"):
         if (base / name).is_file():
             return base / name
     raise FileNotFoundError(name)
