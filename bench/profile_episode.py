@@ -41,7 +41,7 @@ def _cycles(typingctx):
 def make_profiled(act, init):
     @njit
     def profiled(pos0, heading0, radius, world_p, dynamics_p, sensor_p, controller_p, fitness_p, ticks, acc,
-                 memory_words):
+                 memory_words, first_tick):
         n = pos0.shape[0]
         x = pos0[:, 0].copy()
         y = pos0[:, 1].copy()
@@ -66,7 +66,8 @@ def make_profiled(act, init):
             c3 = _cycles()
             sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t, memory)
             c4 = _cycles()
-            tick(fitness_p, x, y, hx, hy, n, out)
+            if t >= first_tick:  # as in the kernel: only the ticks the fitness reads
+                tick(fitness_p, x, y, hx, hy, n, out)
             c5 = _cycles()
             c6 = _cycles()
             acc[0] += c1 - c0
@@ -111,7 +112,7 @@ def main() -> None:
     ps = (float(ep.world.radius), ep.world.kernel_params(), ep.dynamics.kernel_params(), ep.sensor.kernel_params(),
           ep.controller.kernel_params(genomes), ep.fitness.kernel_params(), ticks)
     acc = np.zeros(6, np.uint64)
-    ps = ps + (acc, int(getattr(ep.sensor, "memory", 0)))
+    ps = ps + (acc, int(getattr(ep.sensor, "memory", 0)), ep.first_tick)
     profiled(pos[0], head[0], *ps)  # compile
     acc[:] = 0
     wall = time.perf_counter()

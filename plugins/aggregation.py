@@ -65,6 +65,9 @@ class Aggregation(Fitness):
         u = series[..., -self.cfg.window:, 0].mean(axis=-1)
         return np.clip(self.u_pack / np.maximum(u, 1e-12), 0.0, 1.0)
 
+    def first_tick(self, ticks: int) -> int:
+        return max(0, ticks - self.cfg.window)  # reduce reads the last `window` ticks
+
 
 @njit(cache=True)
 def tick(p, x, y, hx, hy, n, out):

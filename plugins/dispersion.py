@@ -46,6 +46,9 @@ class Dispersion(Fitness):
         err = series[..., -self.cfg.window:, 0].mean(axis=-1)
         return 1.0 / (1.0 + err)
 
+    def first_tick(self, ticks: int) -> int:
+        return max(0, ticks - self.cfg.window)  # reduce reads the last `window` ticks
+
 
 @njit(cache=True)
 def tick(p, x, y, hx, hy, n, out):

@@ -148,6 +148,11 @@ class Fitness(KernelPart):
     def reduce(self, series: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def first_tick(self, ticks: int) -> int:
+        """The first tick whose features `reduce` reads (of `ticks`). An episode that is not
+        recorded skips `tick` before it, and those rows of `series` stay 0. Default: every tick."""
+        return 0
+
     @property
     def label(self) -> str:
         """The metric's name, for figures and reports."""

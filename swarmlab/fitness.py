@@ -56,6 +56,9 @@ class Circliness(Fitness):
         tail = series[..., -self.cfg.window:, :].mean(axis=-2)
         return 1.0 - np.maximum(tail[..., FATNESS], tail[..., TANGENTNESS])
 
+    def first_tick(self, ticks: int) -> int:
+        return max(0, ticks - self.cfg.window)  # only the last T_window ticks are averaged
+
 
 @njit(cache=True)
 def tick(p, x, y, hx, hy, n, out):
