@@ -2,7 +2,8 @@
 
 swarmlab's compiled processor runs many agents x ticks in one compiled call (after a warm-up call),
 both ways: each agent's copy of the network on its own (`run_cycles`, the per-agent processor) and
-all agents' copies together (`lockstep_cycles`, what the episode uses); both must count the same
+all agents' copies together (`lockstep_cycles`), and lockstep on the network's live part
+(`compile_networks(..., live_only=True)`: what the episode runs); all must count the same
 output spikes.  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
 sequences, fixed seed.
 
@@ -70,8 +71,9 @@ def _episode_lockstep(net, c, sensors, pre, run_len, counts):
     return total
 
 
-def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int, lockstep: bool) -> tuple[float, int]:
-    arrays = compile_networks([net])
+def bench_swarmlab(net: Network, sensors: np.ndarray, pre: int, repeats: int, lockstep: bool,
+                   live_only: bool = False) -> tuple[float, int]:
+    arrays = compile_networks([net], live_only=live_only)
     counts = np.zeros((sensors.shape[0], 4), np.int64)
     if lockstep:
         run = lambda s: _episode_lockstep(arrays, 0, s, pre, 10, counts)
@@ -121,16 +123,20 @@ def main() -> None:
     print(f"{args.agents} agents, pre={args.pre} (+10 cycles a tick); swarmlab {args.ticks} ticks x best of "
           f"{args.repeats}, caspyan {args.caspyan_ticks} ticks; numba threads unused (one core)")
     print("us per agent-tick; ratio = caspyan / swarmlab")
-    print(f"{'network':<36}{'per-agent':>11}{'lockstep':>10}{'caspyan':>10}{'ratio per-agent':>17}{'ratio lockstep':>16}")
+    print(f"{'network':<50}{'per-agent':>11}{'lockstep':>10}{'live part':>11}{'caspyan':>10}{'ratio per-agent':>17}"
+          f"{'ratio lockstep':>16}{'ratio live':>12}")
     for name in NETWORKS:
         net = Network.load(DATA / name)
         single, spikes_single = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=False)
         lock, spikes_lock = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=True)
-        if spikes_single != spikes_lock:
-            raise SystemExit(f"{name}: lockstep counted {spikes_lock} output spikes, per-agent {spikes_single}")
+        live, spikes_live = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=True, live_only=True)
+        if not spikes_single == spikes_lock == spikes_live:
+            raise SystemExit(f"{name}: output spikes per-agent {spikes_single}, lockstep {spikes_lock}, live part {spikes_live}")
         theirs, _ = bench_caspyan(net, sensors[:, : args.caspyan_ticks], args.pre)
-        label = f"{name} ({net.num_neurons}n/{net.num_synapses}e)"
-        print(f"{label:<36}{single:>11.3f}{lock:>10.3f}{theirs:>10.1f}{theirs / single:>16.0f}x{theirs / lock:>15.0f}x")
+        nodes, edges = net.live_graph()
+        label = f"{name} ({net.num_neurons}n/{net.num_synapses}e, live {len(nodes)}n/{len(edges)}e)"
+        print(f"{label:<50}{single:>11.3f}{lock:>10.3f}{live:>11.3f}{theirs:>10.1f}{theirs / single:>16.0f}x"
+              f"{theirs / lock:>15.0f}x{theirs / live:>11.0f}x")
 
 
 if __name__ == "__main__":
