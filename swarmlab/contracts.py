@@ -116,6 +116,9 @@ class Controller(KernelPart):
 
     genome_kind: ClassVar[str]
     uses_codec: ClassVar[bool] = False
+    # > n agents: `init` / `act` may get the agents of up to lanes // n episodes of one candidate
+    # at once (side by side); only for controllers whose agents do not depend on each other
+    lanes: ClassVar[int] = 1
     required = ("kernel_module", "genome_kind", "kernel_params", "example_genome", "genome_to_json",
                 "genome_from_json")
 

@@ -14,7 +14,12 @@ Per tick, for every agent at once (synchronous update):
   controller acts on the previous tick's reading (0 at the start) -> move -> resolve
   collisions -> sense -> fitness features (from the fitness's `first_tick` on, unless recording).
 Every (candidate, spawn) pair is an independent job of a `prange`, so results are
-bit-identical whatever the number of threads or processes.
+bit-identical whatever the number of threads or processes. A controller whose `lanes` exceed
+the swarm size (the SNN's processor advances many agents' copies of one network together,
+cheaper per agent the more there are) gets up to lanes // n jobs of one candidate in one task:
+one `act` for all their agents (agent i of the k-th episode at k n + i), then each episode's
+own physics on its own agents. Such a controller treats its agents independently, so the
+results equal one job per task (tests/test_episode.py).
 """
 from __future__ import annotations
 
@@ -44,40 +49,65 @@ from {fitness} import tick as fitness_tick
 
 
 @njit(cache=True, parallel=True)
-def run_batch(pos0, heading0, job_candidate, job_spawn, spawn_key, radius,
+def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, radius,
               world_p, dynamics_p, sensor_p, controller_p, fitness_p, series, trajectory, first_tick):
-    n_jobs = job_candidate.shape[0]
     n = pos0.shape[1]
     n_ticks = series.shape[1]
     record = trajectory.shape[0] > 0
-    for j in prange(n_jobs):
-        c = job_candidate[j]
-        s = job_spawn[j]
-        x = pos0[s, :, 0].copy()
-        y = pos0[s, :, 1].copy()
-        heading = heading0[s].copy()
+    for g in prange(group_start.shape[0] - 1):
+        # the group's jobs j0 .. j0 + n_eps - 1 share one candidate; their agents side by side
+        j0 = group_start[g]
+        n_eps = group_start[g + 1] - j0
+        c = job_candidate[j0]
+        lanes = n_eps * n
+        x = np.empty(lanes)
+        y = np.empty(lanes)
+        heading = np.empty(lanes)
+        for k in range(n_eps):
+            s = job_spawn[j0 + k]
+            for i in range(n):
+                x[k * n + i] = pos0[s, i, 0]
+                y[k * n + i] = pos0[s, i, 1]
+                heading[k * n + i] = heading0[s, i]
         hx = np.cos(heading)
         hy = np.sin(heading)
-        v = np.zeros(n)
-        w = np.zeros(n)
-        reading = np.zeros(n, np.int64)
+        v = np.zeros(lanes)
+        w = np.zeros(lanes)
+        reading = np.zeros(lanes, np.int64)
         sx = np.empty(n)
         sy = np.empty(n)
 {sensor_memory}
-        state = controller_init(controller_p, c, n)
+        state = controller_init(controller_p, c, lanes)
         for t in range(n_ticks):
-            controller_act(controller_p, state, c, reading, v, w, n)
-            dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
-            world_collide(world_p, x, y, n, sx, sy)
-            sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, spawn_key[s], t{sensor_memory_arg})
-            if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
-                fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
+            controller_act(controller_p, state, c, reading, v, w, lanes)
+            if n_eps == 1:  # the whole arrays: no views to make
+                _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, dynamics_p, sensor_p,
+                         fitness_p, spawn_key[job_spawn[j0]], t, first_tick, series, j0{sensor_memory_arg})
+            else:
+                for k in range(n_eps):
+                    lo = k * n
+                    hi = lo + n
+                    _physics(x[lo:hi], y[lo:hi], heading[lo:hi], hx[lo:hi], hy[lo:hi], v[lo:hi], w[lo:hi],
+                             reading[lo:hi], n, sx, sy, radius, world_p, dynamics_p, sensor_p, fitness_p,
+                             spawn_key[job_spawn[j0 + k]], t, first_tick, series, j0 + k{sensor_memory_slice})
             if record:
-                for i in range(n):
-                    trajectory[j, t, i, 0] = x[i]
-                    trajectory[j, t, i, 1] = y[i]
-                    trajectory[j, t, i, 2] = heading[i]
-                    trajectory[j, t, i, 3] = reading[i]
+                for k in range(n_eps):
+                    for i in range(n):
+                        trajectory[j0 + k, t, i, 0] = x[k * n + i]
+                        trajectory[j0 + k, t, i, 1] = y[k * n + i]
+                        trajectory[j0 + k, t, i, 2] = heading[k * n + i]
+                        trajectory[j0 + k, t, i, 3] = reading[k * n + i]
+
+
+@njit(cache=True, inline="always")
+def _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, dynamics_p, sensor_p, fitness_p,
+             noise_key, t, first_tick, series, j{sensor_memory_param}):
+    """One episode's tick after its controllers acted: move, collide, sense, fitness features."""
+    dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
+    world_collide(world_p, x, y, n, sx, sy)
+    sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_call})
+    if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
+        fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
 '''
 
 PLAIN_ACT = "from {controller} import init as controller_init, act as controller_act"
@@ -102,7 +132,7 @@ def _source_digest(module_name: str) -> bytes:
 _KERNELS: dict[str, object] = {}
 
 
-SENSOR_MEMORY = "        sensor_memory = np.full({words} * n, -1, np.int64)"
+SENSOR_MEMORY = "        sensor_memory = np.full({words} * lanes, -1, np.int64)"
 
 
 def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0) -> str:
@@ -110,8 +140,14 @@ def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int 
     `sensor_memory`: the sensor's `memory` (int64 words per agent kept across ticks)."""
     act = (CODEC_ACT if uses_codec else PLAIN_ACT).format(**modules)
     memory = SENSOR_MEMORY.format(words=int(sensor_memory)) if sensor_memory > 0 else ""
-    return TEMPLATE.format(controller_import=act, sensor_memory=memory,
-                           sensor_memory_arg=", sensor_memory" if sensor_memory > 0 else "", **modules)
+    words = int(sensor_memory)
+    return TEMPLATE.format(
+        controller_import=act, sensor_memory=memory,
+        sensor_memory_arg=", sensor_memory" if words > 0 else "",
+        sensor_memory_slice=f", sensor_memory[{words} * lo:{words} * hi]" if words > 0 else "",
+        sensor_memory_param=", memory" if words > 0 else "",
+        sensor_memory_call=", memory" if words > 0 else "",
+        **modules)
 
 
 def assemble_kernel(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0):
@@ -153,6 +189,16 @@ class EpisodeResult:
         return self.scores.mean(axis=1)
 
 
+def episode_groups(job_candidate: np.ndarray, size: int) -> np.ndarray:
+    """Bounds of runs of consecutive jobs of one candidate, each at most `size` long: group g is
+    jobs group_start[g] .. group_start[g + 1] - 1. Results do not depend on the grouping."""
+    starts = [0]
+    for j in range(1, len(job_candidate)):
+        if job_candidate[j] != job_candidate[j - 1] or j - starts[-1] >= size:
+            starts.append(j)
+    return np.array(starts + [len(job_candidate)], dtype=np.int64) if len(job_candidate) else np.zeros(1, np.int64)
+
+
 class Episode:
     """Components wired into one compiled batch simulation."""
 
@@ -171,6 +217,8 @@ class Episode:
             raise ConfigError(f"fitness: {type(fitness).__name__}.first_tick({world.ticks}) returned {first!r}; "
                               f"expected an int in [0, {world.ticks}]")
         self.first_tick = int(first)
+        # episodes of one candidate run side by side when its controller advances agents together
+        self.episodes_together = max(1, int(getattr(controller, "lanes", 1)) // max(1, world.n_agents))
 
     def run_jobs(self, controller_params, job_candidate, job_spawn, spawn_seeds, record=False):
         """Run explicit (candidate, spawn) jobs; returns series [J, T, K] and trajectory."""
@@ -183,12 +231,13 @@ class Episode:
         shape = (n_jobs, ticks, n_agents, 4) if record else (0, 1, 1, 4)
         trajectory = np.zeros(shape)
         first_tick = 0 if record else self.first_tick
+        group_start = episode_groups(job_candidate, self.episodes_together)
         # jobs handed to threads one at a time: a batch of unequal networks balances itself
         # (each job is independent, so the results do not depend on who runs it)
         with numba.parallel_chunksize(1):
             self.kernel(
                 np.ascontiguousarray(pos0, dtype=np.float64), np.ascontiguousarray(heading0, dtype=np.float64),
-                job_candidate, job_spawn, np.asarray(spawn_seeds, dtype=np.int64), float(self.world.radius),
+                job_candidate, job_spawn, group_start, np.asarray(spawn_seeds, dtype=np.int64), float(self.world.radius),
                 self.world.kernel_params(), self.dynamics.kernel_params(), self.sensor.kernel_params(),
                 controller_params, self.fitness.kernel_params(), series, trajectory, first_tick,
             )

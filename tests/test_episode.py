@@ -60,3 +60,70 @@ def test_rounding_is_switchable():
     assert ep2.controller.actions([[0.51, 0.5, 0.0, 1.0]])[0, 0] == pytest.approx(0.2 * 0.02)
     grid = np.unique(c.actions(np.linspace(0, 1, 1001)[:, None].repeat(4, axis=1))[:, 0])
     assert len(grid) == 21
+
+
+def test_episode_groups():
+    from swarmlab.episode import episode_groups
+
+    assert episode_groups(np.array([0, 0, 0, 0, 0, 1, 1, 2]), 2).tolist() == [0, 2, 4, 5, 7, 8]
+    assert episode_groups(np.array([3, 3, 3]), 8).tolist() == [0, 3]
+    assert episode_groups(np.array([0, 1, 0]), 8).tolist() == [0, 1, 2, 3]  # only consecutive jobs
+    assert episode_groups(np.zeros(0, np.int64), 4).tolist() == [0]
+
+
+@pytest.mark.parametrize("overrides", [["sensor.p_false_negative=0.1", "sensor.p_false_positive=0.05"],
+                                       ["world.n_agents=64", "world.arena_size=3.0", "world.ticks=60",
+                                        "fitness.window=30"]])
+def test_episodes_side_by_side_equal_one_per_task(overrides):
+    """The SNN runs up to lanes // n episodes of one network in one task (one act for all their
+    agents); every series, score and recorded trajectory equals one episode per task, also with
+    sensor noise (keyed by each episode's spawn), on the grid paths with sensor memory (n = 64)
+    and in uneven groups."""
+    from swarmlab.snn.network import Network
+
+    ep, _ = episode_for(["controller=snn", "world.ticks=150", "fitness.window=100", *overrides])
+    assert ep.episodes_together == (1 if "world.n_agents=64" in overrides else 8)
+    nets = [Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_7node.json")),
+            Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_52node.json"))]
+    seeds = [0, 4, 9, 2, 7]
+    alone_eps = ep.episodes_together
+    ep.episodes_together = 1
+    alone = ep.run(nets, spawn_seeds=seeds, record=True)
+    plain = ep.run(nets, spawn_seeds=seeds)
+    for together in sorted({alone_eps, 2, 3}):
+        ep.episodes_together = together
+        grouped = ep.run(nets, spawn_seeds=seeds, record=True)
+        np.testing.assert_array_equal(grouped.trajectory, alone.trajectory)
+        np.testing.assert_array_equal(grouped.series, alone.series)
+        unrecorded = ep.run(nets, spawn_seeds=seeds)
+        np.testing.assert_array_equal(unrecorded.series, plain.series)
+        np.testing.assert_array_equal(unrecorded.scores, alone.scores)
+    assert alone.trajectory[..., 3].any()  # the sensors see something: the controllers react
+
+
+def test_fitness_features_only_where_the_fitness_reads_them():
+    ep, _ = episode_for(["world.ticks=200", "fitness.window=60", "world.spawn_seeds=[0,5]"])
+    assert ep.first_tick == 140
+    genomes = np.random.default_rng(2).uniform(size=(5, 4))
+    fast, recorded = ep.run(genomes), ep.run(genomes, record=True)
+    np.testing.assert_array_equal(fast.scores, recorded.scores)  # the same scores, bit for bit
+    np.testing.assert_array_equal(fast.series[:, :, 140:], recorded.series[:, :, 140:])
+    assert not fast.series[:, :, :140].any() and recorded.series[:, :, :140].all()  # recorded: every tick
+
+
+def test_fitness_without_first_tick_reads_every_tick_and_a_bad_one_is_refused():
+    from swarmlab.episode import Episode
+    from swarmlab.errors import ConfigError
+
+    ep, _ = episode_for(["world.ticks=50", "fitness.window=20"])
+
+    class Plain:  # a duck-typed fitness plugin with no first_tick
+        kernel_module, n_features = ep.fitness.kernel_module, ep.fitness.n_features
+        kernel_params, reduce = ep.fitness.kernel_params, ep.fitness.reduce
+
+    plain = Episode(ep.world, ep.dynamics, ep.sensor, ep.controller, Plain())
+    assert plain.first_tick == 0 and plain.run(np.array([[0.8, 0.5, 0.85, 0.4]])).series.all()
+    for bad in (-1, 51, 2.5, True):
+        Plain.first_tick = lambda self, ticks, bad=bad: bad
+        with pytest.raises(ConfigError, match="first_tick"):
+            Episode(ep.world, ep.dynamics, ep.sensor, ep.controller, Plain())

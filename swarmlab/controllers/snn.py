@@ -44,6 +44,7 @@ class SNNController(Controller):
     kernel_module = "swarmlab.controllers.snn"
     genome_kind = "network"
     uses_codec = True
+    lanes = 80  # agents advanced together: 8 episodes of 10, ~2x cheaper per agent-tick than 10 alone
 
     def __init__(self, cfg: SNNConfig, dynamics=None, encoder=None, decoder=None, **_):
         if encoder is None or decoder is None:
