@@ -4,7 +4,8 @@ swarmlab's compiled processor runs many agents x ticks in one compiled call (aft
 both ways: each agent's copy of the network on its own (`run_cycles`, the per-agent processor) and
 all agents' copies together (`lockstep_cycles`), and lockstep on the network's live part
 (`compile_networks(..., live_only=True)`: what the episode runs); all must count the same
-output spikes.  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
+output spikes.  Last column: the live part with `--lanes` (80) agents advanced together, as the
+episode kernel runs 8 ten-agent episodes of one network side by side (SNNController.lanes).  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
 sequences, fixed seed.
 
     .venv/bin/python bench/bench_processor.py [--agents 10] [--ticks 2000] [--pre 3]
@@ -116,15 +117,17 @@ def main() -> None:
     ap.add_argument("--caspyan-ticks", type=int, default=50, help="ticks per agent for caspyan")
     ap.add_argument("--pre", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--lanes", type=int, default=80, help="agents advanced together in the last column")
     args = ap.parse_args()
 
     rng = np.random.default_rng(12345)
     sensors = rng.integers(0, 2, size=(args.agents, args.ticks)).astype(np.int64)
+    wide = rng.integers(0, 2, size=(args.lanes, args.ticks * args.agents // args.lanes)).astype(np.int64)
     print(f"{args.agents} agents, pre={args.pre} (+10 cycles a tick); swarmlab {args.ticks} ticks x best of "
           f"{args.repeats}, caspyan {args.caspyan_ticks} ticks; numba threads unused (one core)")
     print("us per agent-tick; ratio = caspyan / swarmlab")
-    print(f"{'network':<50}{'per-agent':>11}{'lockstep':>10}{'live part':>11}{'caspyan':>10}{'ratio per-agent':>17}"
-          f"{'ratio lockstep':>16}{'ratio live':>12}")
+    print(f"{'network':<50}{'per-agent':>11}{'lockstep':>10}{'live part':>11}{f'{args.lanes} lanes':>10}{'caspyan':>10}"
+          f"{'ratio per-agent':>17}{'ratio lockstep':>16}{'ratio live':>12}{f'ratio {args.lanes}':>10}")
     for name in NETWORKS:
         net = Network.load(DATA / name)
         single, spikes_single = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=False)
@@ -132,11 +135,15 @@ def main() -> None:
         live, spikes_live = bench_swarmlab(net, sensors, args.pre, args.repeats, lockstep=True, live_only=True)
         if not spikes_single == spikes_lock == spikes_live:
             raise SystemExit(f"{name}: output spikes per-agent {spikes_single}, lockstep {spikes_lock}, live part {spikes_live}")
+        lanes, spikes_lanes = bench_swarmlab(net, wide, args.pre, args.repeats, lockstep=True, live_only=True)
+        _, spikes_wide = bench_swarmlab(net, wide, args.pre, 1, lockstep=False)
+        if spikes_lanes != spikes_wide:
+            raise SystemExit(f"{name}: {args.lanes} lanes counted {spikes_lanes} output spikes, per-agent {spikes_wide}")
         theirs, _ = bench_caspyan(net, sensors[:, : args.caspyan_ticks], args.pre)
         nodes, edges = net.live_graph()
         label = f"{name} ({net.num_neurons}n/{net.num_synapses}e, live {len(nodes)}n/{len(edges)}e)"
-        print(f"{label:<50}{single:>11.3f}{lock:>10.3f}{live:>11.3f}{theirs:>10.1f}{theirs / single:>16.0f}x"
-              f"{theirs / lock:>15.0f}x{theirs / live:>11.0f}x")
+        print(f"{label:<50}{single:>11.3f}{lock:>10.3f}{live:>11.3f}{lanes:>10.3f}{theirs:>10.1f}{theirs / single:>16.0f}x"
+              f"{theirs / lock:>15.0f}x{theirs / live:>11.0f}x{theirs / lanes:>9.0f}x")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,9 @@ For the authors' 7-node and 52-node networks: milliseconds per 1000-tick, 10-age
 episode in swarmlab's compiled batch on one core and on all cores, and the same episode
 with caspyan (the paper author's pure-Python Caspian) driving every robot while swarmlab's
 compiled physics moves them tick by tick. The caspyan episode's circliness is printed
-beside swarmlab's: with identical processors they are the same number.
+beside swarmlab's: with identical processors they are the same number. The batch runs up to 8
+episodes of the network side by side (SNNController.lanes); the line below each network also
+gives one episode per task, and the symbolic episode measured beside it.
 """
 from __future__ import annotations
 
@@ -84,8 +86,14 @@ def main() -> None:
             cas, cas_score = caspyan_episode(ep, net, args.pre)
         print(f"{name:<26}{one:>14.2f}{allc:>16.2f}{cas:>16.0f}{cas / one:>9.0f}"
               f"{score:>18.4f} / {cas_score:.4f}")
+        together = ep.episodes_together
+        ep.episodes_together = 1  # one episode per task: the 10 agents' processors alone
+        alone, alone_score = swarmlab_ms(ep, net, args.episodes, 1)
+        ep.episodes_together = together
+        assert alone_score == score
         sym = symbolic_ms(args.episodes)  # measured again beside each network, same core, same run
-        print(f"{'':<26}symbolic episode (miller genome) {sym:.2f} ms on 1 core: SNN / symbolic = x{one / sym:.2f}")
+        print(f"{'':<26}symbolic episode (miller genome) {sym:.2f} ms on 1 core: SNN / symbolic = x{one / sym:.2f} "
+              f"({together} episodes side by side); one episode per task {alone:.2f} ms = x{alone / sym:.2f}")
 
 
 if __name__ == "__main__":
