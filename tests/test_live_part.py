@@ -15,7 +15,13 @@ import pytest
 from swarmlab.assembly import build_episode, component_configs, compose
 from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
-from swarmlab.snn.processor import ENCODER_CHARGE, apply_spike, compile_networks, new_state, run_cycles
+from swarmlab.snn.processor import (
+    ENCODER_CHARGE,
+    apply_spike,
+    compile_networks,
+    new_state,
+    run_cycles,
+)
 from swarmlab.spawns import ScoreCache
 
 DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data" / "networks"
