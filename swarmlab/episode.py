@@ -105,7 +105,7 @@ def _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, d
     """One episode's tick after its controllers acted: move, collide, sense, fitness features."""
     dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
     world_collide(world_p, x, y, n, sx, sy)
-    sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_call})
+    sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_param})
     if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
         fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
 '''
@@ -139,14 +139,12 @@ def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int 
     """The generated module's text for these component modules (group -> kernel_module);
     `sensor_memory`: the sensor's `memory` (int64 words per agent kept across ticks)."""
     act = (CODEC_ACT if uses_codec else PLAIN_ACT).format(**modules)
-    memory = SENSOR_MEMORY.format(words=int(sensor_memory)) if sensor_memory > 0 else ""
     words = int(sensor_memory)
     return TEMPLATE.format(
-        controller_import=act, sensor_memory=memory,
+        controller_import=act, sensor_memory=SENSOR_MEMORY.format(words=words) if words > 0 else "",
         sensor_memory_arg=", sensor_memory" if words > 0 else "",
         sensor_memory_slice=f", sensor_memory[{words} * lo:{words} * hi]" if words > 0 else "",
         sensor_memory_param=", memory" if words > 0 else "",
-        sensor_memory_call=", memory" if words > 0 else "",
         **modules)
 
 
