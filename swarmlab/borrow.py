@@ -1,0 +1,44 @@
+"""Borrowed views for the episode kernel's tick loop.
+
+numba reference-counts every array a compiled function receives: an atomic increment on entry and a
+decrement on exit of each call, unless its optimiser can prove them redundant, which it cannot
+across calls into other compiled functions. The tick loop calls each component once per tick with
+a dozen arrays, so at N = 10 those atomics took about a quarter of the episode. `borrow` returns
+the same array (or tuple of arrays, nested) with no reference count attached: the same memory,
+shape and strides, with a null meminfo, for which numba's reference counting is a no-op.
+
+A borrowed view does not keep its memory alive. The kernel borrows only what it owns for longer
+than every use: its arguments (held by the caller) and the per-group arrays it keeps alive past the
+tick loop (`keep`).
+"""
+from __future__ import annotations
+
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+
+def _borrowed(builder, ty, value):
+    if isinstance(ty, types.Array):
+        return builder.insert_value(value, cgutils.get_null_value(value.type.elements[0]), 0)
+    if isinstance(ty, types.BaseTuple):
+        for k, item in enumerate(ty.types):
+            value = builder.insert_value(value, _borrowed(builder, item, builder.extract_value(value, k)), k)
+        return value
+    return value
+
+
+@intrinsic
+def borrow(typingctx, value):
+    """`value` (an array, or a tuple of arrays and scalars, nested) without its reference count."""
+    def codegen(context, builder, signature, args):
+        return _borrowed(builder, signature.args[0], args[0])
+    return value(value), codegen
+
+
+@intrinsic
+def keep(typingctx, value):
+    """A use of `value` here: it stays alive (its owner's reference held) up to this point."""
+    def codegen(context, builder, signature, args):
+        return context.get_dummy_value()
+    return types.none(value), codegen
