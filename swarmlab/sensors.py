@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import borrow, keep
 from swarmlab.contracts import Sensor
 from swarmlab.errors import check, check_finite, is_number
 from swarmlab.grid import GRID_MIN_AGENTS, build, new_grid, row_slices
@@ -295,8 +296,9 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
     n_bins = int(p[_TABLE + 2])
     ptr0 = _TABLE + 3
     cells0 = ptr0 + n_bins + 1
-    grid = new_grid(n, p[_TABLE])
-    build(grid, x, y, n)
+    own_grid = new_grid(n, p[_TABLE])
+    build(own_grid, x, y, n)
+    grid = borrow(own_grid)  # no reference counts for the tuple passed per cell run (swarmlab.borrow)
     order, gx, gy, gcx, gcy = grid[3:8]
     scale = n_bins / 4.0
     for pi in range(n):  # in cell order: neighbours are near in memory
@@ -342,3 +344,4 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
         if remember:
             memory[i] = seen
         reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit
+    keep(own_grid)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import borrow
 from swarmlab.contracts import World
 from swarmlab.errors import ConfigError, check, check_finite, is_number
 from swarmlab.grid import GRID_MIN_AGENTS, build, cell_size, new_grid, row_slices
@@ -138,7 +139,8 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
 
 
 # Skin of the neighbour list of `resolve_collisions_grid`, in body diameters: the list holds
-# the pairs closer than 2r (1 + SKIN); it stays valid while no body has moved SKIN r / 2.
+# the pairs closer than 2r (1 + SKIN); it stays valid while no two bodies have moved, together,
+# the skin 2r SKIN (the list is made again once one has moved 0.45 of it).
 SKIN = 0.5
 
 
@@ -152,13 +154,14 @@ def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, grid):
     listed pairs at the current positions and sums the pushes in that order, so each body gets
     its partners in ascending index, as in the all-pairs loop. A pair that overlaps now was
     closer than 2r + D_i + D_j when the list was made (D: how far each body has moved since), so
-    the list holds it while every D < skin / 4; past that, the list is made again.
+    the list holds it while every D < skin / 2 (0.45 skin: a margin far above rounding); past
+    that, the list is made again.
     Scratch `dx`, `dy`: float64[n]."""
     min_d = 2.0 * radius
     min_d2 = min_d * min_d
     near = min_d + skin
     near2 = near * near
-    reach = 0.25 * skin  # the most any body may move before the list is made again
+    reach = 0.45 * skin  # the most any body may move before the list is made again (D_i + D_j < skin)
     x0 = np.empty(n)
     y0 = np.empty(n)
     pair_i = np.empty(4 * n, np.int64)
@@ -223,8 +226,25 @@ def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
     the agent whose cell comes first (its own cell, later slots; the next cell of its row; the
     three cells of the next row)."""
     build(grid, x, y, n)
-    order, gx, gy, gcx, gcy = grid[3:8]
     count = np.zeros(n + 1, np.int64)
+    while True:  # the scan stops when the pair arrays are full: grow them and scan again
+        n_pairs = _scan_pairs(n, near2, borrow(grid), pair_i, pair_j, count)
+        if n_pairs >= 0:
+            break
+        pair_i = np.empty(2 * pair_i.shape[0] + 16, np.int64)
+        pair_j = np.empty(2 * pair_j.shape[0] + 16, np.int64)
+        count[:] = 0
+    # order by i (counting sort), then by j within each i (insertion sort: a few partners each)
+    _sort_pairs(n, n_pairs, pair_i, pair_j, count, np.empty(n_pairs, np.int64))
+    return n_pairs, pair_i, pair_j
+
+
+@njit(cache=True)
+def _scan_pairs(n, near2, grid, pair_i, pair_j, count):
+    """`_near_pairs`' scan of the built grid: the number of pairs, or -1 when pair_i is too short.
+    (No array is rebound inside its loops, and the grid is borrowed: no reference counts per agent.)"""
+    order, gx, gy, gcx, gcy = grid[3:8]
+    cap = pair_i.shape[0]
     n_pairs = 0
     for pos in range(n):
         k = order[pos]
@@ -248,22 +268,22 @@ def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
                     ex = gx[q] - xk
                     ey = gy[q] - yk
                     if ex * ex + ey * ey < near2:
-                        if n_pairs == pair_i.shape[0]:
-                            grown_i = np.empty(2 * n_pairs + 16, np.int64)
-                            grown_j = np.empty(2 * n_pairs + 16, np.int64)
-                            grown_i[:n_pairs] = pair_i[:n_pairs]
-                            grown_j[:n_pairs] = pair_j[:n_pairs]
-                            pair_i = grown_i
-                            pair_j = grown_j
+                        if n_pairs == cap:
+                            return -1
                         m = order[q]
-                        pair_i[n_pairs] = min(k, m)
+                        a = min(k, m)
+                        pair_i[n_pairs] = a
                         pair_j[n_pairs] = max(k, m)
-                        count[min(k, m) + 1] += 1
+                        count[a + 1] += 1
                         n_pairs += 1
-    # order by i (counting sort), then by j within each i (insertion sort: a few partners each)
+    return n_pairs
+
+
+@njit(cache=True)
+def _sort_pairs(n, n_pairs, pair_i, pair_j, count, sorted_j):
+    """Order the pairs by i, then j; count[i + 1] holds the number of pairs of each i."""
     for i in range(n):
         count[i + 1] += count[i]
-    sorted_j = np.empty(n_pairs, np.int64)
     for e in range(n_pairs):
         i = pair_i[e]
         sorted_j[count[i]] = pair_j[e]
@@ -282,7 +302,6 @@ def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
             pair_i[e] = i
             pair_j[e] = sorted_j[e]
         lo = hi
-    return n_pairs, pair_i, pair_j
 
 
 @njit(cache=True)
