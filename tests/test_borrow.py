@@ -1,0 +1,81 @@
+"""Borrowed views (swarmlab.borrow): the same memory without a reference count."""
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from swarmlab.borrow import borrow, keep
+
+
+@intrinsic
+def _meminfo_address(typingctx, arr):
+    """The address of an array's meminfo (0: no reference count attached)."""
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(builder.extract_value(args[0], 0), ir.IntType(64))
+    return types.int64(arr), codegen
+
+
+@njit
+def _addresses(n):
+    own = np.zeros(n)
+    view = borrow(own)
+    return _meminfo_address(own), _meminfo_address(view)
+
+
+@njit
+def _write_through(owner):
+    view = borrow(owner)
+    for i in range(view.shape[0]):
+        view[i] = 2.0 * i
+    return view.sum()
+
+
+@njit
+def _nested(a, b):
+    (x, (y, k), s) = borrow((a, (b, 3), 2.5))
+    x[0] = 7.0
+    y[1, 1] = 9
+    return _meminfo_address(x), _meminfo_address(y), k, s, x.shape[0], y.shape, y.strides
+
+
+@njit
+def _add(view, owner_len):
+    total = 0.0
+    for i in range(owner_len):
+        total += view[i]
+    return total
+
+
+@njit
+def _loop(n, reps):
+    own = np.arange(n) * 1.0
+    view = borrow(own)
+    total = 0.0
+    for _ in range(reps):
+        total += _add(view, n)  # a call per rep, as the tick loop calls the components
+    keep(own)
+    return total
+
+
+def test_borrowed_view_has_no_meminfo_and_the_owner_keeps_one():
+    owner, view = _addresses(8)
+    assert owner != 0 and view == 0
+
+
+def test_writes_through_a_borrowed_view_reach_the_owner():
+    a = np.zeros(5)
+    assert _write_through(a) == 20.0
+    assert a.tolist() == [0.0, 2.0, 4.0, 6.0, 8.0]
+
+
+def test_tuples_nested_and_non_contiguous():
+    a = np.zeros(4)
+    b = np.zeros((4, 6), np.int64)[:, ::2]  # a strided view
+    mx, my, k, s, n, shape, strides = _nested(a, b)
+    assert (mx, my, k, s, n) == (0, 0, 3, 2.5, 4)
+    assert shape == (4, 3) and strides == b.strides
+    assert a[0] == 7.0 and b[1, 1] == 9
+
+
+def test_many_calls_through_a_borrowed_view():
+    assert _loop(100, 1000) == 1000 * 4950.0
