@@ -21,6 +21,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from swarmlab.borrow import borrow, keep
 from swarmlab.dynamics import step
 from swarmlab.fitness import tick
 from swarmlab.sensors import sense
@@ -43,19 +44,14 @@ def make_profiled(act, init):
     def profiled(pos0, heading0, radius, world_p, dynamics_p, sensor_p, controller_p, fitness_p, ticks, acc,
                  memory_words, first_tick):
         n = pos0.shape[0]
-        x = pos0[:, 0].copy()
-        y = pos0[:, 1].copy()
-        heading = heading0.copy()
-        hx = np.cos(heading)
-        hy = np.sin(heading)
-        v = np.zeros(n)
-        w = np.zeros(n)
-        reading = np.zeros(n, np.int64)
-        sx = np.empty(n)
-        sy = np.empty(n)
-        out = np.empty(2)
-        memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
-        state = init(controller_p, 0, n)
+        own = (pos0[:, 0].copy(), pos0[:, 1].copy(), heading0.copy(), np.cos(heading0), np.sin(heading0), np.zeros(n),
+               np.zeros(n), np.zeros(n, np.int64), np.empty(n), np.empty(n), np.empty(2))
+        own_memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
+        own_state = init(controller_p, 0, n)
+        # borrowed views, as the kernel passes them (swarmlab.borrow)
+        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state = borrow(
+            (own[0], own[1], own[2], own[3], own[4], own[5], own[6], own[7], own[8], own[9], own[10], own_memory,
+             own_state))
         for t in range(ticks):
             c0 = _cycles()
             act(controller_p, state, 0, reading, v, w, n)
@@ -76,7 +72,9 @@ def make_profiled(act, init):
             acc[3] += c4 - c3
             acc[4] += c5 - c4
             acc[5] += c6 - c5  # the counter's own cost
-        return out[0]
+        result = out[0]
+        keep((own, own_memory, own_state))
+        return result
     return profiled
 
 
