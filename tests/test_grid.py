@@ -154,3 +154,17 @@ def test_grid_sensing_with_memory_equals_all_pairs(mode):
         y += 0.05 * hy
         heading += rng.normal(0, 0.2, n)
     assert np.any(memory >= 0)
+
+
+def test_near_pairs_grow_their_arrays_and_list_every_close_pair_in_order():
+    """The neighbour list of the collision grid: every pair closer than the reach, once, ordered
+    by i then j, also when it outgrows the arrays it was given (here: room for one pair)."""
+    rng = np.random.default_rng(8)
+    n, reach = 400, 0.3
+    x, y = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.5, 1.5, n)  # dense: several partners each
+    count, pair_i, pair_j = world._near_pairs(x, y, n, reach * reach, grid.new_grid(n, grid.cell_size(reach)),
+                                              np.empty(1, np.int64), np.empty(1, np.int64))
+    d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+    want = [(i, j) for i in range(n) for j in range(i + 1, n) if d2[i, j] < reach * reach]
+    assert count == len(want) > 4 * n
+    assert list(zip(pair_i[:count].tolist(), pair_j[:count].tolist())) == want
