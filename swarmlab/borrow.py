@@ -18,21 +18,23 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 
-def _borrowed(builder, ty, value):
+def _borrowed(context, builder, ty, value):
     if isinstance(ty, types.Array):
         return builder.insert_value(value, cgutils.get_null_value(value.type.elements[0]), 0)
     if isinstance(ty, types.BaseTuple):
         for k, item in enumerate(ty.types):
-            value = builder.insert_value(value, _borrowed(builder, item, builder.extract_value(value, k)), k)
+            value = builder.insert_value(value, _borrowed(context, builder, item, builder.extract_value(value, k)), k)
         return value
+    context.nrt.incref(builder, ty, value)  # anything else (a list, a jitclass): an ordinary new reference
     return value
 
 
 @intrinsic
 def borrow(typingctx, value):
-    """`value` (an array, or a tuple of arrays and scalars, nested) without its reference count."""
+    """`value` with its arrays (alone or in tuples, nested) borrowed: no reference count attached.
+    Other members are returned as they are, as ordinary references."""
     def codegen(context, builder, signature, args):
-        return _borrowed(builder, signature.args[0], args[0])
+        return _borrowed(context, builder, signature.args[0], args[0])
     return value(value), codegen
 
 

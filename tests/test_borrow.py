@@ -2,6 +2,7 @@
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.typed import List
 from numba.extending import intrinsic
 
 from swarmlab.borrow import borrow, keep
@@ -79,3 +80,21 @@ def test_tuples_nested_and_non_contiguous():
 
 def test_many_calls_through_a_borrowed_view():
     assert _loop(100, 1000) == 1000 * 4950.0
+
+
+@njit
+def _with_list(reps):
+    own = np.zeros(3)
+    items = List()
+    items.append(1.5)
+    total = 0.0
+    for _ in range(reps):
+        view, kept = borrow((own, items))  # the list stays an ordinary reference
+        view[0] += kept[0]
+        total += kept[0]
+    keep(own)
+    return total + own[0] + items[0]
+
+
+def test_members_that_are_not_arrays_stay_ordinary_references():
+    assert _with_list(1000) == 1000 * 1.5 + 1000 * 1.5 + 1.5
