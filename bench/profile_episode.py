@@ -49,9 +49,7 @@ def make_profiled(act, init):
         own_memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
         own_state = init(controller_p, 0, n)
         # borrowed views, as the kernel passes them (swarmlab.borrow)
-        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state = borrow(
-            (own[0], own[1], own[2], own[3], own[4], own[5], own[6], own[7], own[8], own[9], own[10], own_memory,
-             own_state))
+        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state = borrow(own + (own_memory, own_state))
         for t in range(ticks):
             c0 = _cycles()
             act(controller_p, state, 0, reading, v, w, n)

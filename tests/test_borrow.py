@@ -2,8 +2,8 @@
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
-from numba.typed import List
 from numba.extending import intrinsic
+from numba.typed import List
 
 from swarmlab.borrow import borrow, keep
 
