@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, lockstep_spikes, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
 from swarmlab.snn.processor import (
     ENCODER_CHARGE,
@@ -48,7 +48,8 @@ def random_network(rng: np.random.Generator, n_extra: int, leak: bool, axon: boo
 @nb.njit(cache=False)
 def _both(net, c, n_agents, spikes, pre, window, x86, out_ref, out_new, charges_ref, charges_new):
     """Feed both processors the same spikes (tick k, agent a: spikes[k, a] = (input, offset, charge)
-    rows, input -1 = none) and record counts and charges after every tick."""
+    rows, input -1 = none) and record counts and charges after every tick.  The lockstep side gets
+    them as the SNN controller passes them, an agent's rows of a tick at once (lockstep_spikes)."""
     ref = new_state(net, c, n_agents)
     new = new_lockstep(net, c, n_agents)
     n_out = out_ref.shape[3]
@@ -56,12 +57,21 @@ def _both(net, c, n_agents, spikes, pre, window, x86, out_ref, out_new, charges_
     counts = np.zeros((n_agents, n_out), np.int64)
     pre_counts = np.zeros((n_agents, n_out), np.int64)
     m = charges_ref.shape[2]
+    rows = spikes.shape[2]
+    inputs = np.zeros(rows, np.int64)
+    offsets = np.zeros(rows, np.int64)
+    charges = np.zeros(rows, np.int64)
     for k in range(spikes.shape[0]):
         for a in range(n_agents):
-            for s in range(spikes.shape[2]):
+            n = 0
+            for s in range(rows):
                 if spikes[k, a, s, 0] >= 0:
                     apply_spike(net, c, ref, a, spikes[k, a, s, 0], spikes[k, a, s, 1], spikes[k, a, s, 2])
-                    lockstep_spike(net, c, new, a, spikes[k, a, s, 0], spikes[k, a, s, 1], spikes[k, a, s, 2])
+                    inputs[n] = spikes[k, a, s, 0]
+                    offsets[n] = spikes[k, a, s, 1]
+                    charges[n] = spikes[k, a, s, 2]
+                    n += 1
+            lockstep_spikes(net, c, new, a, n, inputs, offsets, charges)
             run_cycles(net, c, ref, a, pre, scratch, x86)
             out_ref[k, a, 0] = scratch
             run_cycles(net, c, ref, a, window, scratch, x86)
@@ -163,3 +173,21 @@ def test_bad_spikes_raise():
         lockstep_spike(net, 0, st, 0, 2, 0, 255)
     with pytest.raises(ValueError):
         lockstep_spike(net, 0, st, 0, 0, 256, 255)
+
+
+@pytest.mark.parametrize("bad", ["input", "offset", "count"])
+def test_bad_tick_spikes_raise_before_any_is_scheduled(bad):
+    """An agent's spikes of a tick are all checked before one is scheduled."""
+    net = compile_networks([Network.template(2, 4)])
+    st = new_lockstep(net, 0, 2)
+    k = 3
+    inputs, offsets, charges = np.zeros(3, np.int64), np.arange(3), np.full(3, 255)
+    if bad == "input":
+        inputs[2] = 2
+    elif bad == "offset":
+        offsets[2] = -1
+    else:
+        k = 4
+    with pytest.raises(ValueError if bad == "offset" else IndexError):
+        lockstep_spikes(net, 0, st, 1, k, inputs, offsets, charges)
+    assert not st.ring.any() and not st.ring_any.any()

@@ -25,7 +25,7 @@ from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spikes, new_lockstep
 from swarmlab.snn.processor import NetArrays, compile_networks
 
 
@@ -126,8 +126,7 @@ def make_act(encode, decode):
         window = int(misc[5])
         for a in range(n):
             k = encode(enc, reading[a], inputs, offsets, charges)
-            for s in range(k):
-                lockstep_spike(nets, c, state, a, inputs[s], offsets[s], charges[s])
+            lockstep_spikes(nets, c, state, a, k, inputs, offsets, charges)
         # the robots' copies of the network advance together (swarmlab.snn.lockstep)
         lockstep_cycles(nets, c, state, pre, pre_counts, x86)
         lockstep_cycles(nets, c, state, window, counts, x86)

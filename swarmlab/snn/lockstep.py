@@ -21,13 +21,16 @@ idx   field           dtype / shape       meaning
 1     last_event      int64[M, A]         cycle of the last incoming event, -1 = never
 2     ring            int64[R, M, A]      events due at cycle t (slot t & (R-1)), encoded as above
 3     ring_any        uint64[R, W]        bit m: some agent has an event for neuron m in that slot
-4     queued          int64[M, A]         1: over threshold after the latest cycle (fires next)
+4     queued          int64[M, A]         -1 (all bits set): over threshold after the latest cycle
+                                          (fires next), else 0; a mask, so the fire phase
+                                          selects with AND instead of multiplying
 5     queued_any      uint64[W]           bit m: queued for some agent
 6     now             int64[1]            the next cycle to simulate (shared by all agents)
 ====  ==============  ==================  ==================================================
 
 njit entry points (no allocation in the last two; safe inside ``prange``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
+``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]).
 """
 from __future__ import annotations
@@ -89,13 +92,36 @@ def lockstep_spike(net, c, st, a, input_index, offset, charge):
     _mark(st.ring_any[slot], m)
 
 
+@nb.njit(cache=True)
+def lockstep_spikes(net, c, st, a, k, inputs, offsets, charges):
+    """lockstep_spike for the first k rows of (inputs, offsets, charges): a whole tick's encoder
+    output for agent a, checked first and then scheduled in one loop."""
+    n_in = net.n_inputs[c]
+    if k < 0 or k > inputs.shape[0]:
+        raise IndexError("encoder: returned more spikes than its max_spikes")
+    for s in range(k):
+        if inputs[s] < 0 or inputs[s] >= n_in:
+            raise IndexError("lockstep_spike: input index out of range")
+        if offsets[s] < 0 or offsets[s] > MAX_INPUT_OFFSET:
+            raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+    mask = st.ring.shape[0] - 1
+    now = st.now[0]
+    for s in range(k):
+        slot = np.uint64((now + offsets[s]) & mask)
+        m = np.uint64(net.inputs[c, inputs[s]])
+        st.ring[slot, m, a] += EVENT + charges[s]
+        _mark(st.ring_any[slot], m)
+
+
 @nb.njit(cache=True, inline="always")
 def _lump_leak(q, gap, lk, tau, step, x86_wrap):
     """`swarmlab.snn.processor._leak` in branch-free form (it vectorises): the 17-entry table
-    covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32)."""
+    covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32).
+    step = 4 - lk: the table index (tau - r) * (16 // tau) is 16 - (r << step), a shift where
+    the product would be a slow 64-bit vector multiply."""
     s = gap >> lk
     mag = q if q >= 0 else -q
-    mag = (mag * LEAK_LUT17[(tau - (gap & (tau - 1))) * step]) >> 10
+    mag = (mag * LEAK_LUT17[np.int64(16) - ((gap & (tau - 1)) << step)]) >> 10
     if x86_wrap:
         mag = mag >> (s & 31)
     else:
@@ -126,17 +152,17 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                 o = net.out_index[c, m]
                 if o >= 0:
                     for a in range(n_agents):
-                        counts[a, o] += queued[m, a]
+                        counts[a, o] -= queued[m, a]
                 base = np.uint64(t + net.axon_delay[c, m])
                 for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
                     slot = (base + np.uint64(net.edge_delay[c, e])) & mask
                     dst = np.uint64(net.edge_dst[c, e])
                     we = EVENT + net.edge_weight[c, e]
                     for a in range(n_agents):
-                        ring[slot, dst, a] += queued[m, a] * we
+                        ring[slot, dst, a] += queued[m, a] & we
                     _mark(st.ring_any[slot], dst)
                 for a in range(n_agents):
-                    charge[m, a] = charge[m, a] * (1 - queued[m, a])
+                    charge[m, a] &= ~queued[m, a]
                     queued[m, a] = 0
         # 2. + 3. Input and synapse phases.
         slot = np.uint64(t) & mask
@@ -152,7 +178,7 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                 thr = net.threshold[c, m]
                 q_any = np.int64(0)
                 tau = np.int64(1) << max(lk, 0)
-                step = np.int64(16) >> max(lk, 0)
+                step = np.int64(4) - max(lk, 0)
                 for a in range(n_agents):  # LLVM unswitches the loop-invariant leak test
                     v = ring[slot, m, a]
                     ring[slot, m, a] = 0
@@ -164,7 +190,7 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                     has = n_ev != 0
                     charge[m, a] = q if has else charge[m, a]
                     last[m, a] = t if has else last[m, a]
-                    f = np.int64(has) & np.int64(q > thr)
+                    f = -(np.int64(has) & np.int64(q > thr))
                     queued[m, a] = f
                     q_any |= f
                 any_q |= np.uint64(q_any != 0) << j
