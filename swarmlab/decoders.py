@@ -65,7 +65,7 @@ class RateDecoder(Decoder):
         return decode(self.kernel_params(), np.asarray(counts, dtype=np.int64), v_max, w_max)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # into decode
 def bin_level(d, levels):
     """d in [-1, 1] -> the nearest of `levels` equally spaced values in [-1, 1], ties toward zero."""
     if levels <= 0:
@@ -80,7 +80,7 @@ def bin_level(d, levels):
     return lo * step - 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # into the controller's act: no call, no reference counts
 def decode(p, counts, v_max, w_max):
     cycles = p[0]
     levels = int(p[7])

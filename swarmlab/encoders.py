@@ -49,7 +49,7 @@ class OneHotEncoder(Encoder):
         return np.array([self.cfg.cycles, self.charge], dtype=np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # into the controller's act: no call, no reference counts
 def encode(p, h, inputs, offsets, charges):
     cycles = p[0]
     for k in range(cycles):
