@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, lockstep_spikes, new_lockstep
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, lockstep_spikes, lockstep_table_spikes, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
 from swarmlab.snn.processor import (
     ENCODER_CHARGE,
@@ -191,3 +191,36 @@ def test_bad_tick_spikes_raise_before_any_is_scheduled(bad):
     with pytest.raises(ValueError if bad == "offset" else IndexError):
         lockstep_spikes(net, 0, st, 1, k, inputs, offsets, charges)
     assert not st.ring.any() and not st.ring_any.any()
+
+
+def test_table_spikes_equal_agent_by_agent_spikes():
+    """One encoding per reading value, scheduled for every agent with that reading, leaves the same
+    ring as each agent's own spikes; a reading outside the table gets none, and a bad row of a
+    reading no agent has is not checked."""
+    rng = np.random.default_rng(11)
+    net = compile_networks([Network.template(3, 4)])
+    n_agents, n_rows, width = 13, 3, 6
+    for trial in range(20):
+        table = new_lockstep(net, 0, n_agents)
+        agents = new_lockstep(net, 0, n_agents)
+        table.now[0] = agents.now[0] = int(rng.integers(0, 1000))
+        ks = rng.integers(0, width + 1, n_rows)
+        inputs = rng.integers(0, 3, (n_rows, width))
+        offsets = rng.integers(0, 256, (n_rows, width))
+        charges = rng.integers(-300, 300, (n_rows, width))
+        reading = rng.integers(0, n_rows + 1, n_agents)  # n_rows: outside the table
+        absent = [h for h in range(n_rows) if h not in reading]
+        if absent:
+            inputs[absent[0], 0] = 99  # never checked: no agent has that reading
+            ks[absent[0]] = max(ks[absent[0]], 1)
+        lockstep_table_spikes(net, 0, table, reading, n_agents, ks, inputs, offsets, charges)
+        for a in range(n_agents):
+            h = reading[a]
+            if h < n_rows:
+                lockstep_spikes(net, 0, agents, a, ks[h], inputs[h], offsets[h], charges[h])
+        np.testing.assert_array_equal(table.ring, agents.ring)
+        np.testing.assert_array_equal(table.ring_any, agents.ring_any)
+        assert table.ring.any()
+    bad = np.zeros((1, 2), np.int64)
+    with pytest.raises(IndexError):
+        lockstep_table_spikes(net, 0, new_lockstep(net, 0, 2), np.zeros(2, np.int64), 2, np.array([2]), bad + 3, bad, bad)

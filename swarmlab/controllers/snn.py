@@ -25,7 +25,7 @@ from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spikes, new_lockstep
+from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spikes, lockstep_table_spikes, new_lockstep
 from swarmlab.snn.processor import NetArrays, compile_networks
 
 
@@ -46,7 +46,7 @@ class SNNController(Controller):
     uses_codec = True
     lanes = 80  # agents advanced together: 8 episodes of 10, ~2x cheaper per agent-tick than 10 alone
 
-    def __init__(self, cfg: SNNConfig, dynamics=None, encoder=None, decoder=None, **_):
+    def __init__(self, cfg: SNNConfig, dynamics=None, sensor=None, encoder=None, decoder=None, **_):
         if encoder is None or decoder is None:
             raise ConfigError("controller=snn: needs an encoder and a decoder (groups `encoder`, `decoder`)")
         self.cfg = cfg
@@ -54,6 +54,7 @@ class SNNController(Controller):
         self.decoder = decoder
         self.v_max = dynamics.v_max if dynamics is not None else 0.2
         self.w_max = dynamics.w_max if dynamics is not None else 2.0
+        self.n_values = int(sensor.n_values) if sensor is not None else 2
         self.params: CaspianParams = CASPIAN_PAPER_PARAMS
 
     def template(self) -> Network:
@@ -74,7 +75,7 @@ class SNNController(Controller):
         # only the part of each network that can change an output's spikes (exact; Network.live_graph)
         nets = compile_networks(list(genomes), live_only=True)
         misc = np.array([self.cfg.pre, self.v_max, self.w_max, 1.0 if self.cfg.x86_wrap else 0.0,
-                         self.encoder.max_spikes, self.decoder.window])
+                         self.encoder.max_spikes, self.decoder.window, self.n_values])
         # a flat tuple of arrays: numba's parallel loop cannot take nested / named tuples
         return (*nets, self.encoder.kernel_params(), self.decoder.kernel_params(), misc)
 
@@ -104,13 +105,21 @@ def _unpack(p):
     return nets, p[14], p[15], p[16]  # encoder, decoder, misc (literal indices: heterogeneous tuple)
 
 
+# Readings of at most this many values are encoded once per value and tick, and each spike is
+# scheduled for all agents with that reading in one vector loop (encoders are deterministic
+# functions of (p, h), see docs/plugins.md); sensors with more values encode agent by agent.
+TABLE_VALUES = 8
+
+
 @njit(cache=True)
 def init(p, c, n):
     nets, _, _, misc = _unpack(p)
     n_spikes = int(misc[4])
     n_out = nets.outputs.shape[1]
+    rows = min(int(misc[6]), TABLE_VALUES)
     return (new_lockstep(nets, c, n), np.zeros((n, n_out), np.int64), np.zeros((n, n_out), np.int64),
-            np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64), np.zeros(n_spikes, np.int64))
+            np.zeros((rows, n_spikes), np.int64), np.zeros((rows, n_spikes), np.int64),
+            np.zeros((rows, n_spikes), np.int64), np.zeros(rows, np.int64))
 
 
 def make_act(encode, decode):
@@ -119,14 +128,20 @@ def make_act(encode, decode):
     @njit
     def act(p, st, c, reading, v, w, n):
         nets, enc, dec, misc = _unpack(p)
-        state, counts, pre_counts, inputs, offsets, charges = st
+        state, counts, pre_counts, inputs, offsets, charges, ks = st
         pre = int(misc[0])
         v_max, w_max = misc[1], misc[2]
         x86 = misc[3] != 0.0
         window = int(misc[5])
-        for a in range(n):
-            k = encode(enc, reading[a], inputs, offsets, charges)
-            lockstep_spikes(nets, c, state, a, k, inputs, offsets, charges)
+        n_values = int(misc[6])
+        if n_values <= TABLE_VALUES:
+            for h in range(n_values):
+                ks[h] = encode(enc, h, inputs[h], offsets[h], charges[h])
+            lockstep_table_spikes(nets, c, state, reading, n, ks, inputs, offsets, charges)
+        for a in range(n):  # readings the table does not hold (none from a sensor within its contract)
+            if n_values > TABLE_VALUES or not 0 <= reading[a] < n_values:
+                k = encode(enc, reading[a], inputs[0], offsets[0], charges[0])
+                lockstep_spikes(nets, c, state, a, k, inputs[0], offsets[0], charges[0])
         # the robots' copies of the network advance together (swarmlab.snn.lockstep)
         lockstep_cycles(nets, c, state, pre, pre_counts, x86)
         lockstep_cycles(nets, c, state, window, counts, x86)

@@ -31,6 +31,8 @@ idx   field           dtype / shape       meaning
 njit entry points (no allocation in the last two; safe inside ``prange``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
+``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
+one encoding per reading value),
 ``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]).
 """
 from __future__ import annotations
@@ -111,6 +113,40 @@ def lockstep_spikes(net, c, st, a, k, inputs, offsets, charges):
         m = np.uint64(net.inputs[c, inputs[s]])
         st.ring[slot, m, a] += EVENT + charges[s]
         _mark(st.ring_any[slot], m)
+
+
+@nb.njit(cache=True)
+def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
+    """lockstep_spikes for agents 0 .. n-1 at once, from one encoding per reading value: row h of
+    (inputs, offsets, charges) holds the ks[h] spikes of reading h, and agent a gets row
+    reading[a] (a reading outside 0 .. len(ks) - 1 gets none here).  Each spike of a row is added
+    to the lanes of the agents with that reading in one branch-free loop; the rows of readings
+    no agent has are neither checked nor scheduled."""
+    n_in = net.n_inputs[c]
+    mask = st.ring.shape[0] - 1
+    now = st.now[0]
+    ring = st.ring
+    for h in range(ks.shape[0]):
+        present = False
+        for a in range(n):
+            present |= reading[a] == h
+        if not present:
+            continue
+        k = ks[h]
+        if k < 0 or k > inputs.shape[1]:
+            raise IndexError("encoder: returned more spikes than its max_spikes")
+        for s in range(k):
+            if inputs[h, s] < 0 or inputs[h, s] >= n_in:
+                raise IndexError("lockstep_spike: input index out of range")
+            if offsets[h, s] < 0 or offsets[h, s] > MAX_INPUT_OFFSET:
+                raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+        for s in range(k):
+            slot = np.uint64((now + offsets[h, s]) & mask)
+            m = np.uint64(net.inputs[c, inputs[h, s]])
+            add = EVENT + charges[h, s]
+            for a in range(n):
+                ring[slot, m, a] += add & -np.int64(reading[a] == h)
+            _mark(st.ring_any[slot], m)
 
 
 @nb.njit(cache=True, inline="always")
