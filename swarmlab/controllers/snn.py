@@ -6,7 +6,9 @@ window, and the chosen decoder turns the output counts of that last run into (v,
 Each agent keeps its own processor state for the whole episode (never cleared); all agents'
 copies of the network advance together, cycle by cycle (`swarmlab.snn.lockstep`).
 The encoder's `encode` and the decoder's `decode` are compiled into `act` by
-`make_act(encode, decode)`, so plugin encoders and decoders run in the same kernel.
+`make_act(encode, decode)`, so plugin encoders and decoders run in the same kernel. `encode`
+runs once per reading value and tick (a deterministic function of the reading), and each of
+its spikes is scheduled for all the agents with that reading at once (`lockstep_table_spikes`).
 
 Genome: a `swarmlab.snn.network.Network` (TENNlab network JSON on disk). A population
 of networks is packed into padded arrays (`compile_networks`) and runs inside the same
