@@ -165,6 +165,18 @@ def _lump_leak(q, gap, lk, tau, step, x86_wrap):
     return mag if q >= 0 else -mag
 
 
+@nb.njit(cache=True, inline="always")
+def _shift_leak(q, gap, x86_wrap):
+    """`_lump_leak` for tau = 1 (leak 0): the charge halves each cycle of the gap, no table
+    gather or multiply (the loop over the agents gets its own copy for these neurons)."""
+    mag = q if q >= 0 else -q
+    if x86_wrap:
+        mag = mag >> (gap & 31)
+    else:
+        mag = (mag >> min(gap, 63)) if gap < 32 else 0
+    return mag if q >= 0 else -mag
+
+
 @nb.njit(cache=True, error_model="numpy")
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o."""
@@ -215,13 +227,15 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                 q_any = np.int64(0)
                 tau = np.int64(1) << max(lk, 0)
                 step = np.int64(4) - max(lk, 0)
-                for a in range(n_agents):  # LLVM unswitches the loop-invariant leak test
+                for a in range(n_agents):  # LLVM unswitches the loop-invariant leak tests
                     v = ring[slot, m, a]
                     ring[slot, m, a] = 0
                     n_ev = (v + _HALF_EVENT) >> 40
                     q = charge[m, a]
-                    if lk >= 0:
+                    if lk > 0:
                         q = _lump_leak(q, t - last[m, a], lk, tau, step, x86_wrap)
+                    elif lk == 0:  # tau = 1: every gap is a multiple of tau, no table factor
+                        q = _shift_leak(q, t - last[m, a], x86_wrap)
                     q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
                     has = n_ev != 0
                     charge[m, a] = q if has else charge[m, a]
