@@ -138,6 +138,17 @@ class Controller(KernelPart):
         """Write extra files for the best genome (an SNN's TENNlab network); returns their paths."""
         return []
 
+    def genome_key(self, genome: Any) -> bytes:
+        """Bytes equal for two genomes exactly when the kernel sees them alike (the score cache's
+        key). Default: `kernel_params([genome])`, every array's dtype, shape and contents; a
+        controller may give the same equality more cheaply."""
+        parts = []
+        for a in self.kernel_params([genome]):
+            a = np.ascontiguousarray(a)
+            parts.append(f"{a.dtype.str}{a.shape}".encode())
+            parts.append(a.tobytes())
+        return b"|".join(parts)
+
 
 class Fitness(KernelPart):
     """Per-tick features and their reduction to a score (higher is better). Context: `world`.

@@ -86,12 +86,7 @@ class ScoreCache:
         self.hits = 0
 
     def key(self, genome) -> bytes:
-        h = hashlib.blake2b(digest_size=16)
-        for a in self.controller.kernel_params([genome]):
-            a = np.ascontiguousarray(a)
-            h.update(f"{a.dtype.str}{a.shape}".encode())
-            h.update(a.tobytes())
-        return h.digest()
+        return hashlib.blake2b(self.controller.genome_key(genome), digest_size=16).digest()
 
     def evaluate(self, evaluator, episode, genomes, spawns):
         """`evaluator.evaluate(episode, genomes, spawn_seeds=spawns)`'s scores [C, S], simulating

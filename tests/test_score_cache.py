@@ -102,3 +102,43 @@ def test_checkpointed_cache_serves_the_same_hits():
     resumed.next_epoch()
     resumed.evaluate(ev, episode, g, [0])
     assert ev.simulated == 2
+
+
+def test_network_key_is_the_kernel_parameters_equality():
+    """The SNN controller's cheap key (read off the live graph) is equal for two networks exactly
+    when their kernel parameters are: EONS networks, their mutants (many differ only in dead parts),
+    renumbered twins and leak-disabled copies."""
+    from swarmlab.contracts import Controller
+    from swarmlab.optimizers.eons import EONSConfig, mutate, random_network
+    from swarmlab.snn.network import CaspianParams
+
+    episode, _ = _setup(["controller=snn", "optimizer=eons"])
+    ctl = episode.controller
+    rng = np.random.default_rng(5)
+    cfg = EONSConfig()
+    nets = []
+    for _ in range(40):
+        net = random_network(ctl.template(), rng, cfg)
+        nets.append(net)
+        for _ in range(3):
+            child = net.copy()
+            mutate(child, rng, cfg)
+            nets.append(child)
+            net = child
+    twin = nets[5].copy()  # hidden ids shifted, order kept: the kernel sees the same network
+    io = set(twin.inputs) | set(twin.outputs)
+    shift = {i: (i if i in io else i + 1000) for i in twin.nodes}
+    twin.nodes = {shift[i]: v for i, v in twin.nodes.items()}
+    twin.edges = {(shift[a], shift[b]): v for (a, b), v in twin.edges.items()}
+    nets.append(twin)
+    no_leak = nets[7].copy()
+    no_leak.params = CaspianParams(leak_enable=False)
+    nets.append(no_leak)
+    fast = [ctl.genome_key(n) for n in nets]
+    full = [Controller.genome_key(ctl, n) for n in nets]
+    same = 0
+    for i in range(len(nets)):
+        for j in range(i):
+            assert (fast[i] == fast[j]) == (full[i] == full[j]), (i, j)
+            same += fast[i] == fast[j]
+    assert same > 0 and fast[-2] == fast[5]

@@ -58,6 +58,7 @@ class SNNController(Controller):
         self.w_max = dynamics.w_max if dynamics is not None else 2.0
         self.n_values = int(sensor.n_values) if sensor is not None else 2
         self.params: CaspianParams = CASPIAN_PAPER_PARAMS
+        self._codec_key: bytes | None = None  # genome_key's tail: misc, encoder and decoder parameters
 
     def template(self) -> Network:
         """The network template: only the encoder's input and the decoder's output neurons."""
@@ -80,6 +81,22 @@ class SNNController(Controller):
                          self.encoder.max_spikes, self.decoder.window, self.n_values])
         # a flat tuple of arrays: numba's parallel loop cannot take nested / named tuples
         return (*nets, self.encoder.kernel_params(), self.decoder.kernel_params(), misc)
+
+    def genome_key(self, genome: Network) -> bytes:
+        """What `kernel_params([genome])` holds, read off the live graph without packing arrays:
+        neurons by local index (ascending id), synapses in CSR order, input and output positions,
+        and the codec's parameters (the same for every genome of a run)."""
+        nodes, edges = genome.live_graph()
+        ids = sorted(nodes)
+        loc = {nid: k for k, nid in enumerate(ids)}
+        leak_on = genome.params.leak_enable
+        neurons = [(int(t), int(lk) if leak_on else -1, int(ad)) for t, lk, ad in (genome.nodes[i] for i in ids)]
+        synapses = sorted((loc[a], loc[b], *(int(v) for v in genome.edges[(a, b)])) for a, b in edges)
+        if self._codec_key is None:
+            self._codec_key = b"|".join(np.ascontiguousarray(a).tobytes() for a in self.kernel_params([genome])[-3:])
+        shape = (len(ids), len(synapses), len(genome.inputs), len(genome.outputs))
+        return repr((shape, neurons, synapses, [loc[i] for i in genome.inputs],
+                     [loc[o] for o in genome.outputs])).encode() + self._codec_key
 
     def genome_to_json(self, genome: Network) -> dict:
         return genome.to_dict()
