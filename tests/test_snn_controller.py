@@ -96,3 +96,37 @@ def test_episode_equals_caspyan_driven_episode(seven, pre):
     ours = ep.run([seven], spawn_seeds=[2]).scores[0, 0]
     _, theirs = caspyan_episode(ep, seven, pre, seed=2)
     assert ours == theirs
+
+
+def test_encoding_per_reading_value_equals_encoding_per_agent(seven):
+    """`act` encodes once per reading value when the sensor has few values and agent by agent
+    otherwise (misc[6] = n_values): the controls are the same, tick for tick, and a reading
+    outside the sensor's values fails the same way on both paths."""
+    from swarmlab.controllers import snn
+    from swarmlab.decoders import decode
+    from swarmlab.encoders import encode
+
+    ep, _ = episode_for(["controller=snn"])
+    act = snn.make_act(encode, decode)
+    table = ep.controller.kernel_params([seven])
+    misc = table[-1].copy()
+    misc[6] = snn.TABLE_VALUES + 1  # as for a sensor of more values: agent by agent
+    per_agent = (*table[:-1], misc)
+    n = 13
+    states = [snn.init(p, 0, n) for p in (table, per_agent)]
+    controls = [(np.zeros(n), np.zeros(n)) for _ in range(2)]
+    rng = np.random.default_rng(2)
+    moving = 0
+    for _ in range(150):
+        reading = (rng.random(n) < 0.4).astype(np.int64)
+        for p, st, (v, w) in zip((table, per_agent), states, controls):
+            act(p, st, 0, reading, v, w, n)
+        np.testing.assert_array_equal(controls[0][0], controls[1][0])
+        np.testing.assert_array_equal(controls[0][1], controls[1][1])
+        moving += int(np.count_nonzero(controls[0][1]))
+    assert moving > 0
+    bad = np.zeros(n, np.int64)
+    bad[3] = 2  # the binary cone's onehot encoder has inputs 0 and 1
+    for p, st, (v, w) in zip((table, per_agent), states, controls):
+        with pytest.raises(IndexError):
+            act(p, st, 0, bad, v, w, n)
