@@ -81,13 +81,27 @@ def _mark(bits, m):
     bits[m >> np.uint64(6)] |= np.uint64(1) << (m & np.uint64(63))
 
 
-@nb.njit(cache=True)
-def lockstep_spike(net, c, st, a, input_index, offset, charge):
-    """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
-    if input_index < 0 or input_index >= net.n_inputs[c]:
+@nb.njit(cache=True, inline="always")
+def _check_spike(n_inputs, input_index, offset):
+    if input_index < 0 or input_index >= n_inputs:
         raise IndexError("lockstep_spike: input index out of range")
     if offset < 0 or offset > MAX_INPUT_OFFSET:
         raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+
+
+@nb.njit(cache=True, inline="always")
+def _check_spikes(n_inputs, k, inputs, offsets):
+    """The first k rows of an encoder's output (before any is scheduled)."""
+    if k < 0 or k > inputs.shape[0]:
+        raise IndexError("encoder: returned more spikes than its max_spikes")
+    for s in range(k):
+        _check_spike(n_inputs, inputs[s], offsets[s])
+
+
+@nb.njit(cache=True)
+def lockstep_spike(net, c, st, a, input_index, offset, charge):
+    """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
+    _check_spike(net.n_inputs[c], input_index, offset)
     slot = np.uint64((st.now[0] + offset) & (st.ring.shape[0] - 1))
     m = np.uint64(net.inputs[c, input_index])
     st.ring[slot, m, a] += EVENT + charge
@@ -98,14 +112,7 @@ def lockstep_spike(net, c, st, a, input_index, offset, charge):
 def lockstep_spikes(net, c, st, a, k, inputs, offsets, charges):
     """lockstep_spike for the first k rows of (inputs, offsets, charges): a whole tick's encoder
     output for agent a, checked first and then scheduled in one loop."""
-    n_in = net.n_inputs[c]
-    if k < 0 or k > inputs.shape[0]:
-        raise IndexError("encoder: returned more spikes than its max_spikes")
-    for s in range(k):
-        if inputs[s] < 0 or inputs[s] >= n_in:
-            raise IndexError("lockstep_spike: input index out of range")
-        if offsets[s] < 0 or offsets[s] > MAX_INPUT_OFFSET:
-            raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+    _check_spikes(net.n_inputs[c], k, inputs, offsets)
     mask = st.ring.shape[0] - 1
     now = st.now[0]
     for s in range(k):
@@ -133,13 +140,7 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
         if not present:
             continue
         k = ks[h]
-        if k < 0 or k > inputs.shape[1]:
-            raise IndexError("encoder: returned more spikes than its max_spikes")
-        for s in range(k):
-            if inputs[h, s] < 0 or inputs[h, s] >= n_in:
-                raise IndexError("lockstep_spike: input index out of range")
-            if offsets[h, s] < 0 or offsets[h, s] > MAX_INPUT_OFFSET:
-                raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+        _check_spikes(n_in, k, inputs[h], offsets[h])
         for s in range(k):
             slot = np.uint64((now + offsets[h, s]) & mask)
             m = np.uint64(net.inputs[c, inputs[h, s]])
