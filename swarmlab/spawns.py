@@ -65,7 +65,7 @@ def max_epoch_episodes(cfg, n_candidates: int) -> int:
 
 class ScoreCache:
     """Scores of the candidates simulated in this epoch and the epoch before, by what the kernel
-    sees of each (its controller parameters, hashed) and the spawns; `evaluate` simulates only the
+    sees of each (`Controller.genome_key`, hashed) and the spawns; `evaluate` simulates only the
     others. Two epochs are kept: elites and unmutated children come from the previous one."""
 
     def __init__(self, controller):

@@ -151,18 +151,21 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
 
 
 @nb.njit(cache=True, inline="always")
+def _halve(mag, s, x86_wrap):
+    """mag >> s (mag >= 0): 0 once s reaches 32, or Caspian C++'s shift mod 32 on x86."""
+    if x86_wrap:
+        return mag >> (s & 31)
+    return (mag >> min(s, 63)) if s < 32 else 0
+
+
+@nb.njit(cache=True, inline="always")
 def _lump_leak(q, gap, lk, tau, step, x86_wrap):
     """`swarmlab.snn.processor._leak` in branch-free form (it vectorises): the 17-entry table
     covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32).
     step = 4 - lk: the table index (tau - r) * (16 // tau) is 16 - (r << step), a shift where
     the product would be a slow 64-bit vector multiply."""
-    s = gap >> lk
     mag = q if q >= 0 else -q
-    mag = (mag * LEAK_LUT17[np.int64(16) - ((gap & (tau - 1)) << step)]) >> 10
-    if x86_wrap:
-        mag = mag >> (s & 31)
-    else:
-        mag = (mag >> min(s, 63)) if s < 32 else 0
+    mag = _halve((mag * LEAK_LUT17[np.int64(16) - ((gap & (tau - 1)) << step)]) >> 10, gap >> lk, x86_wrap)
     return mag if q >= 0 else -mag
 
 
@@ -170,11 +173,7 @@ def _lump_leak(q, gap, lk, tau, step, x86_wrap):
 def _shift_leak(q, gap, x86_wrap):
     """`_lump_leak` for tau = 1 (leak 0): the charge halves each cycle of the gap, no table
     gather or multiply (the loop over the agents gets its own copy for these neurons)."""
-    mag = q if q >= 0 else -q
-    if x86_wrap:
-        mag = mag >> (gap & 31)
-    else:
-        mag = (mag >> min(gap, 63)) if gap < 32 else 0
+    mag = _halve(q if q >= 0 else -q, gap, x86_wrap)
     return mag if q >= 0 else -mag
 
 
