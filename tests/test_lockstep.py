@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, lockstep_spikes, lockstep_table_spikes, new_lockstep
+from swarmlab.snn.lockstep import LANE_BLOCK, lockstep_cycles, lockstep_spike, lockstep_spikes, lockstep_table_spikes, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
 from swarmlab.snn.processor import (
     ENCODER_CHARGE,
@@ -164,6 +164,30 @@ def test_golden_caspian_traces(case):
         lockstep_cycles(net, 0, st, case["run_cycles"], counts)
         for a in range(n_agents):
             np.testing.assert_array_equal(counts[a], case["counts"][tick])
+
+
+@pytest.mark.parametrize("n_agents", [1, 10, 16, 17])
+def test_padding_lanes_stay_silent(n_agents):
+    """The lanes past the agents (up to a multiple of LANE_BLOCK) get no event, charge or fire,
+    while the agents' own lanes do; counts of more rows than lanes is refused."""
+    rng = np.random.default_rng(5)
+    net = compile_networks([random_network(rng, 6, True, True)])
+    st = new_lockstep(net, 0, n_agents)
+    lanes = st.charge.shape[1]
+    assert lanes % LANE_BLOCK == 0 and n_agents <= lanes < n_agents + LANE_BLOCK
+    counts = np.zeros((n_agents, 4), np.int64)
+    spikes = _encoder_spikes(rng, 40, n_agents)
+    events = 0
+    for k in range(spikes.shape[0]):
+        for a in range(n_agents):
+            lockstep_spikes(net, 0, st, a, 10, spikes[k, a, :, 0], spikes[k, a, :, 1], spikes[k, a, :, 2])
+        lockstep_cycles(net, 0, st, 13, counts)
+        events += int((st.last_event[:, :n_agents] >= 0).sum())
+        assert not st.ring[:, :, n_agents:].any() and not st.queued[:, n_agents:].any()
+        assert not st.charge[:, n_agents:].any() and (st.last_event[:, n_agents:] == -1).all()
+    assert events > 0
+    with pytest.raises(IndexError, match="more rows"):
+        lockstep_cycles(net, 0, st, 1, np.zeros((lanes + 1, 4), np.int64))
 
 
 def test_bad_spikes_raise():

@@ -14,10 +14,15 @@ Ring entries carry the event count and the summed weight in one integer:
 event still refreshes, i.e. leaks, its neuron), and the weight sum is the entry minus
 ``count * EVENT``; weights sum far below ``EVENT / 2``.
 
+The lane axis A is the agent count rounded up to a multiple of ``LANE_BLOCK``: the loops over
+the lanes then run whole vector iterations, with no scalar remainder (10 agents cost what 16
+do, and the remainder was most of a 10-agent update).  The extra lanes get no spikes, so they
+never have an event, never fire and cost only their share of the vector work.
+
 ====  ==============  ==================  ==================================================
 idx   field           dtype / shape       meaning
 ====  ==============  ==================  ==================================================
-0     charge          int64[M, A]         stored (not yet leaked) charge
+0     charge          int64[M, A]         stored (not yet leaked) charge (A: lanes, see above)
 1     last_event      int64[M, A]         cycle of the last incoming event, -1 = never
 2     ring            int64[R, M, A]      events due at cycle t (slot t & (R-1)), encoded as above
 3     ring_any        uint64[R, W]        bit m: some agent has an event for neuron m in that slot
@@ -46,6 +51,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
 EVENT = np.int64(1 << 40)
+LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's step (16 int64)
 _HALF_EVENT = np.int64(1 << 39)
 # LEAK_LUT with a 17th entry for a gap that is a multiple of tau: (m * 1024) >> 10 == m
 LEAK_LUT17 = np.append(LEAK_LUT, 1024).astype(np.int64)
@@ -63,14 +69,16 @@ class Lockstep(NamedTuple):
 
 @nb.njit(cache=True)
 def new_lockstep(net, c, n_agents):
-    """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c."""
+    """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c, in
+    n_agents rounded up to LANE_BLOCK lanes."""
     M, W, R = state_sizes(net, c)
+    lanes = (n_agents + LANE_BLOCK - 1) // LANE_BLOCK * LANE_BLOCK
     return Lockstep(
-        np.zeros((M, n_agents), np.int64),
-        np.full((M, n_agents), -1, np.int64),
-        np.zeros((R, M, n_agents), np.int64),
+        np.zeros((M, lanes), np.int64),
+        np.full((M, lanes), -1, np.int64),
+        np.zeros((R, M, lanes), np.int64),
         np.zeros((R, W), np.uint64),
-        np.zeros((M, n_agents), np.int64),
+        np.zeros((M, lanes), np.int64),
         np.zeros(W, np.uint64),
         np.zeros(1, np.int64),
     )
@@ -179,8 +187,12 @@ def _shift_leak(q, gap, x86_wrap):
 
 @nb.njit(cache=True, error_model="numpy")
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
-    """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o."""
-    n_agents = st.charge.shape[1]
+    """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o
+    (one row per agent, at most one per lane)."""
+    n_lanes = st.charge.shape[1]
+    n_agents = counts.shape[0]
+    if n_agents > n_lanes:
+        raise IndexError("lockstep_cycles: counts has more rows than the state has lanes")
     counts[:, :] = 0
     mask = np.uint64(st.ring.shape[0] - 1)
     n_words = st.queued_any.shape[0]
@@ -206,10 +218,10 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                     slot = (base + np.uint64(net.edge_delay[c, e])) & mask
                     dst = np.uint64(net.edge_dst[c, e])
                     we = EVENT + net.edge_weight[c, e]
-                    for a in range(n_agents):
+                    for a in range(n_lanes):
                         ring[slot, dst, a] += queued[m, a] & we
                     _mark(st.ring_any[slot], dst)
-                for a in range(n_agents):
+                for a in range(n_lanes):
                     charge[m, a] &= ~queued[m, a]
                     queued[m, a] = 0
         # 2. + 3. Input and synapse phases.
@@ -227,7 +239,7 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
                 q_any = np.int64(0)
                 tau = np.int64(1) << max(lk, 0)
                 step = np.int64(4) - max(lk, 0)
-                for a in range(n_agents):  # LLVM unswitches the loop-invariant leak tests
+                for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
                     v = ring[slot, m, a]
                     ring[slot, m, a] = 0
                     n_ev = (v + _HALF_EVENT) >> 40
