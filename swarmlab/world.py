@@ -261,21 +261,19 @@ def _scan_pairs(n, near2, grid, pair_i, pair_j, count):
             hi_x = ck + 1
             for seg in range(2):
                 lo, hi = (a0, a1) if seg == 0 else (b0, b1)
-                for q in range(lo, hi):
+                if n_pairs + (hi - lo) > cap:
+                    return -1
+                for q in range(lo, hi):  # branch-free: every candidate written, kept if it is a pair
                     cx = gcx[q]
-                    if gcy[q] != ty or cx < lo_x or cx > hi_x:
-                        continue
                     ex = gx[q] - xk
                     ey = gy[q] - yk
-                    if ex * ex + ey * ey < near2:
-                        if n_pairs == cap:
-                            return -1
-                        m = order[q]
-                        a = min(k, m)
-                        pair_i[n_pairs] = a
-                        pair_j[n_pairs] = max(k, m)
-                        count[a + 1] += 1
-                        n_pairs += 1
+                    ok = (gcy[q] == ty) & (cx >= lo_x) & (cx <= hi_x) & (ex * ex + ey * ey < near2)
+                    m = order[q]
+                    a = min(k, m)
+                    pair_i[n_pairs] = a
+                    pair_j[n_pairs] = max(k, m)
+                    count[a + 1] += ok
+                    n_pairs += ok
     return n_pairs
 
 
