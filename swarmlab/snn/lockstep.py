@@ -33,7 +33,8 @@ idx   field           dtype / shape       meaning
 6     now             int64[1]            the next cycle to simulate (shared by all agents)
 ====  ==============  ==================  ==================================================
 
-njit entry points (no allocation in the last two; safe inside ``prange``):
+njit entry points (no allocation in the last two; safe inside ``prange``; the arrays passed must
+not share memory with each other, see ``_noalias``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
@@ -49,6 +50,27 @@ import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
+
+
+def _noalias() -> dict:
+    """``{"noalias": True}`` where this numba can mark a function's array arguments noalias for
+    LLVM (the flag its parallel loops set on kernels they prove alias-free), else ``{}``.  The
+    state's arrays are separate allocations, so the mark is true here; it lets LLVM drop the
+    runtime overlap checks it otherwise makes before each loop over the lanes (about an eighth of
+    a 16-lane processor's time).  Without it, the same results, a little slower."""
+    try:
+        from numba.core import compiler, cpu, options
+
+        if not hasattr(compiler.Flags, "noalias"):
+            return {}
+        if not hasattr(cpu.CPUTargetOptions, "noalias"):
+            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+        return {"noalias": True}
+    except (ImportError, AttributeError, TypeError):
+        return {}
+
+
+NOALIAS = _noalias()
 
 EVENT = np.int64(1 << 40)
 LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's step (16 int64)
@@ -130,7 +152,7 @@ def lockstep_spikes(net, c, st, a, k, inputs, offsets, charges):
         _mark(st.ring_any[slot], m)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **NOALIAS)
 def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
     """lockstep_spikes for agents 0 .. n-1 at once, from one encoding per reading value: row h of
     (inputs, offsets, charges) holds the ks[h] spikes of reading h, and agent a gets row
@@ -185,7 +207,7 @@ def _shift_leak(q, gap, x86_wrap):
     return mag if q >= 0 else -mag
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", **NOALIAS)
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o
     (one row per agent, at most one per lane)."""
