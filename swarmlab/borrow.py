@@ -1,4 +1,4 @@
-"""Borrowed views for the episode kernel's tick loop.
+"""Borrowed views for the episode kernel's tick loop, and the noalias mark of its kernels.
 
 numba reference-counts every array a compiled function receives: an atomic increment on entry and a
 decrement on exit of each call, unless its optimiser can prove them redundant, which it cannot
@@ -10,6 +10,13 @@ shape and strides, with a null meminfo, for which numba's reference counting is 
 A borrowed view does not keep its memory alive. The kernel borrows only what it owns for longer
 than every use: its arguments (held by the caller) and the per-group arrays it keeps alive past the
 tick loop (`keep`).
+
+`NOALIAS` (``{"noalias": True}``, or ``{}`` on a numba without the flag) marks a compiled
+function's array arguments noalias for LLVM, the flag numba's parallel loops set on kernels
+they prove alias-free. Without it LLVM checks at run time, before each vectorised loop, that no
+written array overlaps another argument, and keeps reloading arrays after every store. The
+functions marked with it (the episode's physics, the lockstep processor) get separate arrays
+from every caller, write none that they return, and say so; the same results either way.
 """
 from __future__ import annotations
 
@@ -44,3 +51,19 @@ def keep(typingctx, value):
     def codegen(context, builder, signature, args):
         return context.get_dummy_value()
     return types.none(value), codegen
+
+
+def _noalias() -> dict:
+    try:
+        from numba.core import compiler, cpu, options
+
+        if not hasattr(compiler.Flags, "noalias"):
+            return {}
+        if not hasattr(cpu.CPUTargetOptions, "noalias"):
+            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+        return {"noalias": True}
+    except (ImportError, AttributeError, TypeError):
+        return {}
+
+
+NOALIAS = _noalias()

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import NOALIAS
 from swarmlab.contracts import Dynamics
 from swarmlab.errors import check, check_finite
 from swarmlab.registry import dynamics
@@ -44,7 +45,7 @@ class Unicycle(Dynamics):
         return np.array([self.cfg.v_max, self.cfg.w_max, self.cfg.dt])
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def step(p, x, y, heading, hx, hy, v, w, n):
     v_max = p[0]
     w_max = p[1]

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import NOALIAS
 from swarmlab.contracts import Fitness
 from swarmlab.errors import check
 from swarmlab.registry import fitnesses
@@ -60,7 +61,7 @@ class Circliness(Fitness):
         return max(0, ticks - self.cfg.window)  # only the last T_window ticks are averaged
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def tick(p, x, y, hx, hy, n, out):
     mx = 0.0
     my = 0.0

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import NOALIAS
+
 GRID_MIN_AGENTS = 64  # from this many agents on, collisions and sensing use the grid
 
 # relative slack of a cell over the interaction range: floor(x / h) may round either way at a border
@@ -61,7 +63,7 @@ def new_grid(n, h):
             np.empty(n, np.int64), np.empty(n, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def build(grid, x, y, n):
     """Sort the n agents into their cells (O(N + buckets))."""
     inv_h_a, ms, start, order, gx, gy, gcx, gcy, acx, acy = grid

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.borrow import borrow, keep
+from swarmlab.borrow import NOALIAS, borrow, keep
 from swarmlab.contracts import Sensor
 from swarmlab.errors import check, check_finite, is_number
 from swarmlab.grid import GRID_MIN_AGENTS, build, new_grid, row_slices
@@ -231,7 +231,7 @@ def _noisy(p, hit, noise_key, tick, i):
     return hit
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory=None):
     """Write every agent's reading. `memory` (int64[n], -1 at the start of an episode and kept
     across its ticks, see `BinaryCone.memory`) is where the grid path notes the agent each one
@@ -278,7 +278,7 @@ def _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode,
             and _visible(x[m] - xi, y[m] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack))
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory):
     """`sense` through cell lists: per agent, first the agent it saw last tick (with `memory`),
     then the cells of its heading bin, nearest first, stopping at the first body seen (the same

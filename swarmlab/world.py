@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from swarmlab.borrow import borrow
+from swarmlab.borrow import NOALIAS, borrow
 from swarmlab.contracts import World
 from swarmlab.errors import ConfigError, check, check_finite, is_number
 from swarmlab.grid import GRID_MIN_AGENTS, build, cell_size, new_grid, row_slices
@@ -98,7 +98,7 @@ def spawn_square(seed: int, n: int, side: float, radius: float, max_tries: int) 
     return pos, heading
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, **NOALIAS)
 def resolve_collisions(x, y, n, radius, passes, dx, dy):
     """Push overlapping discs apart symmetrically; dx, dy are scratch arrays of length n.
 
@@ -144,7 +144,7 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
 SKIN = 0.5
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, **NOALIAS)
 def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, grid):
     """`resolve_collisions` through cell lists, with bit-identical results.
 
@@ -239,7 +239,7 @@ def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
     return n_pairs, pair_i, pair_j
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def _scan_pairs(n, near2, grid, pair_i, pair_j, count):
     """`_near_pairs`' scan of the built grid: the number of pairs, or -1 when pair_i is too short.
     (No array is rebound inside its loops, and the grid is borrowed: no reference counts per agent.)"""
@@ -277,7 +277,7 @@ def _scan_pairs(n, near2, grid, pair_i, pair_j, count):
     return n_pairs
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def _sort_pairs(n, n_pairs, pair_i, pair_j, count, sorted_j):
     """Order the pairs by i, then j; count[i + 1] holds the number of pairs of each i."""
     for i in range(n):

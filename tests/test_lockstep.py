@@ -248,3 +248,18 @@ def test_table_spikes_equal_agent_by_agent_spikes():
     bad = np.zeros((1, 2), np.int64)
     with pytest.raises(IndexError):
         lockstep_table_spikes(net, 0, new_lockstep(net, 0, 2), np.zeros(2, np.int64), 2, np.array([2]), bad + 3, bad, bad)
+
+
+def test_kernels_are_compiled_without_overlap_checks():
+    """This numba takes the noalias mark, and the lockstep loops and the episode's physics carry
+    it (a numba without the flag would give the same results, slower: this test says so)."""
+    from swarmlab import dynamics, fitness, grid, sensors, world
+    from swarmlab.borrow import NOALIAS
+    from swarmlab.snn import lockstep
+
+    assert NOALIAS == {"noalias": True}
+    for fn in (lockstep.lockstep_cycles, lockstep.lockstep_table_spikes, world.resolve_collisions,
+               world.resolve_collisions_grid, world._scan_pairs, world._sort_pairs, grid.build, sensors.sense,
+               sensors._sense_grid, dynamics.step, fitness.tick):
+        assert fn.targetoptions.get("noalias") is True, fn.__name__
+    assert "noalias" not in world._near_pairs.targetoptions  # it returns arrays it was given

@@ -34,7 +34,7 @@ idx   field           dtype / shape       meaning
 ====  ==============  ==================  ==================================================
 
 njit entry points (no allocation in the last two; safe inside ``prange``; the arrays passed must
-not share memory with each other, see ``_noalias``):
+not share memory with each other: they are marked noalias, see ``swarmlab.borrow``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
@@ -49,28 +49,9 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
+from swarmlab.borrow import NOALIAS
+
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
-
-
-def _noalias() -> dict:
-    """``{"noalias": True}`` where this numba can mark a function's array arguments noalias for
-    LLVM (the flag its parallel loops set on kernels they prove alias-free), else ``{}``.  The
-    state's arrays are separate allocations, so the mark is true here; it lets LLVM drop the
-    runtime overlap checks it otherwise makes before each loop over the lanes (about an eighth of
-    a 16-lane processor's time).  Without it, the same results, a little slower."""
-    try:
-        from numba.core import compiler, cpu, options
-
-        if not hasattr(compiler.Flags, "noalias"):
-            return {}
-        if not hasattr(cpu.CPUTargetOptions, "noalias"):
-            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
-        return {"noalias": True}
-    except (ImportError, AttributeError, TypeError):
-        return {}
-
-
-NOALIAS = _noalias()
 
 EVENT = np.int64(1 << 40)
 LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's step (16 int64)
