@@ -15,8 +15,9 @@ tick loop (`keep`).
 function's array arguments noalias for LLVM, the flag numba's parallel loops set on kernels
 they prove alias-free. Without it LLVM checks at run time, before each vectorised loop, that no
 written array overlaps another argument, and keeps reloading arrays after every store. The
-functions marked with it (the episode's physics, the lockstep processor) get separate arrays
-from every caller, write none that they return, and say so; the same results either way.
+functions marked with it (the episode's physics, the built-in controllers' `act`, the lockstep
+processor) get separate arrays from every caller and return none they were given; the results
+are the same either way.
 """
 from __future__ import annotations
 

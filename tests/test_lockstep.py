@@ -255,11 +255,12 @@ def test_kernels_are_compiled_without_overlap_checks():
     it (a numba without the flag would give the same results, slower: this test says so)."""
     from swarmlab import dynamics, fitness, grid, sensors, world
     from swarmlab.borrow import NOALIAS
+    from swarmlab.controllers import symbolic
     from swarmlab.snn import lockstep
 
     assert NOALIAS == {"noalias": True}
     for fn in (lockstep.lockstep_cycles, lockstep.lockstep_table_spikes, world.resolve_collisions,
                world.resolve_collisions_grid, world._scan_pairs, world._sort_pairs, grid.build, sensors.sense,
-               sensors._sense_grid, dynamics.step, fitness.tick):
+               sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__
     assert "noalias" not in world._near_pairs.targetoptions  # it returns arrays it was given

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import NOALIAS
 from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
@@ -144,7 +145,7 @@ def init(p, c, n):
 def make_act(encode, decode):
     """The controller's compiled `act` over the chosen encoder's and decoder's compiled parts."""
 
-    @njit
+    @njit(**NOALIAS)
     def act(p, st, c, reading, v, w, n):
         nets, enc, dec, misc = _unpack(p)
         state, counts, pre_counts, inputs, offsets, charges, ks = st

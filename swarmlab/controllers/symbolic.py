@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from swarmlab.borrow import NOALIAS
 from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check_finite
 from swarmlab.registry import controllers
@@ -80,7 +81,7 @@ def init(p, c, n):
     return np.zeros(1)
 
 
-@njit(cache=True)
+@njit(cache=True, **NOALIAS)
 def act(p, state, c, reading, v, w, n):
     a = p[0]
     for i in range(n):
