@@ -264,3 +264,15 @@ def test_kernels_are_compiled_without_overlap_checks():
                sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__
     assert "noalias" not in world._near_pairs.targetoptions  # it returns arrays it was given
+
+
+def test_float_leak_product_is_the_integer_one_below_the_ring_bound():
+    """(mag * factor) >> 10 taken in float64 equals the integer product for every leak factor and
+    any charge magnitude below 2**43 (the ring encoding keeps charges below 2**39 + 2**15)."""
+    from swarmlab.snn.lockstep import LEAK_F17, LEAK_LUT17
+
+    rng = np.random.default_rng(2)
+    mags = np.concatenate([np.arange(0, 70_000), rng.integers(0, 2**43, 200_000),
+                           2**43 - 1 - np.arange(1000), 2**39 + 2**15 + np.arange(-500, 500)]).astype(np.int64)
+    for lut, f in zip(LEAK_LUT17, LEAK_F17):
+        np.testing.assert_array_equal((mags.astype(np.float64) * f).astype(np.int64), (mags * lut) >> 10)

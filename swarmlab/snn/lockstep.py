@@ -58,6 +58,8 @@ LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's s
 _HALF_EVENT = np.int64(1 << 39)
 # LEAK_LUT with a 17th entry for a gap that is a multiple of tau: (m * 1024) >> 10 == m
 LEAK_LUT17 = np.append(LEAK_LUT, 1024).astype(np.int64)
+# the same factors over 1024, for the float form of (mag * factor) >> 10 in _lump_leak
+LEAK_F17 = LEAK_LUT17 / 1024.0
 
 
 class Lockstep(NamedTuple):
@@ -174,9 +176,12 @@ def _lump_leak(q, gap, lk, tau, step, x86_wrap):
     """`swarmlab.snn.processor._leak` in branch-free form (it vectorises): the 17-entry table
     covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32).
     step = 4 - lk: the table index (tau - r) * (16 // tau) is 16 - (r << step), a shift where
-    the product would be a slow 64-bit vector multiply."""
+    the product would be a slow 64-bit vector multiply.  (mag * factor) >> 10 is taken in float64
+    as mag * (factor / 1024), truncated: exact while mag * factor < 2**53, i.e. |charge| < 2**43,
+    which the ring's encoding (weight sums below 2**39 a slot) already implies; the vector
+    conversions cost less than the 64-bit integer multiply."""
     mag = q if q >= 0 else -q
-    mag = _halve((mag * LEAK_LUT17[np.int64(16) - ((gap & (tau - 1)) << step)]) >> 10, gap >> lk, x86_wrap)
+    mag = _halve(np.int64(np.float64(mag) * LEAK_F17[np.int64(16) - ((gap & (tau - 1)) << step)]), gap >> lk, x86_wrap)
     return mag if q >= 0 else -mag
 
 
