@@ -241,7 +241,8 @@ def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
 
 @njit(cache=True, **NOALIAS)
 def _scan_pairs(n, near2, grid, pair_i, pair_j, count):
-    """`_near_pairs`' scan of the built grid: the number of pairs, or -1 when pair_i is too short.
+    """`_near_pairs`' scan of the built grid: the number of pairs, or -1 when pair_i may be too
+    short for the next slice of candidates (each candidate is written before it is tested).
     (No array is rebound inside its loops, and the grid is borrowed: no reference counts per agent.)"""
     order, gx, gy, gcx, gcy = grid[3:8]
     cap = pair_i.shape[0]

@@ -15,8 +15,8 @@ event still refreshes, i.e. leaks, its neuron), and the weight sum is the entry 
 ``count * EVENT``; weights sum far below ``EVENT / 2``.
 
 The lane axis A is the agent count rounded up to a multiple of ``LANE_BLOCK``: the loops over
-the lanes then run whole vector iterations, with no scalar remainder (10 agents cost what 16
-do, and the remainder was most of a 10-agent update).  The extra lanes get no spikes, so they
+the lanes then run whole vector iterations, with no scalar remainder (10 agents alone ran one
+8-lane vector step and two scalar ones per neuron).  The extra lanes get no spikes, so they
 never have an event, never fire and cost only their share of the vector work.
 
 ====  ==============  ==================  ==================================================
