@@ -16,8 +16,8 @@ function's array arguments noalias for LLVM, the flag numba's parallel loops set
 they prove alias-free. Without it LLVM checks at run time, before each vectorised loop, that no
 written array overlaps another argument, and keeps reloading arrays after every store. The
 functions marked with it (the episode's physics, the built-in controllers' `act`, the lockstep
-processor) get separate arrays from every caller and return none they were given; the results
-are the same either way.
+processor) never get an array they write that shares memory with another argument, and return
+none they were given; the results are the same either way.
 """
 from __future__ import annotations
 
