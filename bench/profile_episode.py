@@ -25,7 +25,7 @@ from swarmlab.borrow import borrow, keep
 from swarmlab.dynamics import step
 from swarmlab.fitness import tick
 from swarmlab.sensors import sense
-from swarmlab.world import collide
+from swarmlab.world import collide, init as world_init
 
 MILLER = np.array([[0.8, 0.5, 0.85, 0.4]])
 PARTS = ("controller", "dynamics", "collisions", "sensing", "fitness")
@@ -48,15 +48,17 @@ def make_profiled(act, init):
                np.zeros(n), np.zeros(n, np.int64), np.empty(n), np.empty(n), np.empty(2))
         own_memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
         own_state = init(controller_p, 0, n)
+        own_world = world_init(world_p, n)  # the collisions' neighbour list, kept across ticks
         # borrowed views, as the kernel passes them (swarmlab.borrow)
-        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state = borrow(own + (own_memory, own_state))
+        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state, world_state = borrow(
+            own + (own_memory, own_state, own_world))
         for t in range(ticks):
             c0 = _cycles()
             act(controller_p, state, 0, reading, v, w, n)
             c1 = _cycles()
             step(dynamics_p, x, y, heading, hx, hy, v, w, n)
             c2 = _cycles()
-            collide(world_p, x, y, n, sx, sy)
+            collide(world_p, x, y, n, sx, sy, world_state)
             c3 = _cycles()
             sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t, memory)
             c4 = _cycles()
@@ -71,7 +73,7 @@ def make_profiled(act, init):
             acc[4] += c5 - c4
             acc[5] += c6 - c5  # the counter's own cost
         result = out[0]
-        keep((own, own_memory, own_state))
+        keep((own, own_memory, own_state, own_world))
         return result
     return profiled
 

@@ -15,6 +15,10 @@ n agents of one (candidate, spawn) episode. Arrays are float64 unless said other
 agent pays one sin / cos per tick):
 
     world.collide(p, x, y, n, sx, sy)              push overlapping bodies apart (sx, sy: scratch of n)
+                                                   (a world with `stateful = True` also defines
+                                                   world.init(p, n) -> state, any numba value, made
+                                                   at the start of each episode; collide gets it as
+                                                   a last argument, kept across the episode's ticks)
     dynamics.step(p, x, y, heading, hx, hy, v, w, n) move and turn; leave hx, hy = cos, sin(heading)
     sensor.sense(p, x, y, hx, hy, radius, n, reading, noise_key, tick)  write reading[i] in 0 .. n_values-1
                                                    (a sensor with `memory = k > 0` also gets a last
@@ -65,10 +69,12 @@ class KernelPart(Component):
 
 class World(KernelPart):
     """Agent bodies, spawning, collisions. Context: none.
-    Must set `n_agents`, `ticks`, `radius` (body radius, m) and `spawn_seeds` (training spawns)."""
+    Must set `n_agents`, `ticks`, `radius` (body radius, m) and `spawn_seeds` (training spawns).
+    `stateful`: the kernel module also defines `init(p, n) -> state` for `collide`."""
 
     required = ("kernel_module", "spawn")
     provides = ("n_agents", "ticks", "radius", "spawn_seeds")
+    stateful: bool = False
     kernel_functions = ("collide",)
 
     def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
@@ -269,4 +275,6 @@ def _raises_not_implemented(fn) -> bool:
 def kernel_functions(group: str, cls: type) -> tuple[str, ...]:
     if group == "controller":
         return ("init", "make_act") if getattr(cls, "uses_codec", False) else ("init", "act")
+    if group == "world" and getattr(cls, "stateful", False):
+        return ("collide", "init")
     return CONTRACTS[group].kernel_functions

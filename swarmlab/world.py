@@ -55,6 +55,7 @@ class PlaneWorld(World):
     """An unbounded plane; agents spawn in a W x W square; bodies collide inelastically."""
 
     kernel_module = "swarmlab.world"
+    stateful = True  # `init`: the collisions' neighbour list, kept across ticks
 
     def __init__(self, cfg: WorldConfig, **_):
         self.cfg = cfg
@@ -139,46 +140,67 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
 
 
 # Skin of the neighbour list of `resolve_collisions_grid`, in body diameters: the list holds
-# the pairs closer than 2r (1 + SKIN); it stays valid while no two bodies have moved, together,
-# the skin 2r SKIN (the list is made again once one has moved 0.45 of it).
-SKIN = 0.5
+# the pairs closer than 2r (1 + SKIN) and is kept across ticks until some body has moved 0.45 of
+# the skin since it was made. Agents move at most v_max dt (0.027 m at the paper's settings) a
+# tick, so a skin of a diameter (0.15 m) lasts a few ticks (`bench/bench_growth.py`).
+SKIN = 1.0
+PAIRS_PER_AGENT = 16  # the list's room (it is made afresh each pass of a tick that outgrows it)
+
+
+@njit(cache=True)
+def new_neighbours(n, h):
+    """The neighbour list's state for n agents and cells of side h: (grid, [count of listed
+    pairs, -1: none], positions when it was made x0, y0, pair i's, pair j's, scratch)."""
+    cap = PAIRS_PER_AGENT * n
+    return (new_grid(n, h), np.full(1, -1, np.int64), np.empty(n), np.empty(n), np.empty(cap, np.int64),
+            np.empty(cap, np.int64), np.empty(cap, np.int64), np.zeros(n + 1, np.int64))
 
 
 @njit(cache=True, fastmath=False, **NOALIAS)
-def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, grid):
-    """`resolve_collisions` through cell lists, with bit-identical results.
+def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, neighbours):
+    """`resolve_collisions` through a neighbour list, with bit-identical results.
 
-    A neighbour list holds every pair (i < j) closer than near = 2r + skin, found through a
-    grid of cells of side >= near (`grid`: `swarmlab.grid.new_grid(n, cell_size(2r + skin))`)
-    and ordered as the all-pairs loop visits them (i, then j, ascending). Every pass tests the
-    listed pairs at the current positions and sums the pushes in that order, so each body gets
-    its partners in ascending index, as in the all-pairs loop. A pair that overlaps now was
-    closer than 2r + D_i + D_j when the list was made (D: how far each body has moved since), so
-    the list holds it while every D < skin / 2 (0.45 skin: a margin far above rounding); past
-    that, the list is made again.
+    The list (`neighbours`: `new_neighbours(n, cell_size(2r + skin))`, kept from call to call)
+    holds every pair (i < j) closer than near = 2r + skin when it was made, found through a
+    grid of cells of side >= near and ordered as the all-pairs loop visits them (i, then j,
+    ascending). Every pass tests the listed pairs at the current positions and sums the pushes
+    in that order, so each body gets its partners in ascending index, as in the all-pairs loop.
+    A pair that overlaps now was closer than 2r + D_i + D_j when the list was made (D: how far
+    each body has moved since), so the list holds it while every D < skin / 2 (0.45 skin: a
+    margin far above rounding); each pass checks that first, and makes the list again past it.
     Scratch `dx`, `dy`: float64[n]."""
+    grid, listed, x0, y0, pair_i, pair_j, hits, count = neighbours
     min_d = 2.0 * radius
     min_d2 = min_d * min_d
     near = min_d + skin
-    near2 = near * near
     reach = 0.45 * skin  # the most any body may move before the list is made again (D_i + D_j < skin)
-    x0 = np.empty(n)
-    y0 = np.empty(n)
-    pair_i = np.empty(4 * n, np.int64)
-    pair_j = np.empty(4 * n, np.int64)
-    n_near = -1  # no list yet
+    reach2 = reach * reach
+    n_near = listed[0]
+    kept = True  # the list lives in `neighbours` (not in arrays of this call)
     for i in range(n):
         dx[i] = 0.0
         dy[i] = 0.0
-    hits = np.empty(0, np.int64)
     for _ in range(passes):
+        if n_near >= 0:
+            moved2 = 0.0
+            for m in range(n):
+                ex = x[m] - x0[m]
+                ey = y[m] - y0[m]
+                moved2 = max(moved2, ex * ex + ey * ey)
+            if not moved2 < reach2:
+                n_near = -1
         if n_near < 0:
-            n_near, pair_i, pair_j = _near_pairs(x, y, n, near2, grid, pair_i, pair_j)
+            n_near = _near_pairs(x, y, n, near * near, grid, pair_i, pair_j, count, hits)
+            while n_near < 0:  # more pairs than the list has room for: bigger arrays, for this call alone
+                room = 2 * pair_i.shape[0] + 16
+                pair_i = np.empty(room, np.int64)
+                pair_j = np.empty(room, np.int64)
+                hits = np.empty(room, np.int64)
+                kept = False
+                n_near = _near_pairs(x, y, n, near * near, grid, pair_i, pair_j, count, hits)
             for m in range(n):
                 x0[m] = x[m]
                 y0[m] = y[m]
-            if hits.shape[0] < n_near:
-                hits = np.empty(n_near, np.int64)
         n_hits = 0
         for e in range(n_near):  # branch-free: which listed pairs overlap, in list order
             i = pair_i[e]
@@ -205,38 +227,31 @@ def resolve_collisions_grid(x, y, n, radius, passes, dx, dy, skin, grid):
             dy[i] -= half * uy
             dx[j] += half * ux
             dy[j] += half * uy
-        any_overlap = n_hits > 0
-        if not any_overlap:
-            return
-        moved = 0.0
+        if n_hits == 0:
+            break
         for m in range(n):
             x[m] += dx[m]
             y[m] += dy[m]
             dx[m] = 0.0
             dy[m] = 0.0
-            moved = max(moved, abs(x[m] - x0[m]) + abs(y[m] - y0[m]))  # >= the distance moved
-        if not moved < reach:
-            n_near = -1
+    listed[0] = n_near if kept else -1
 
 
-@njit(cache=True)
-def _near_pairs(x, y, n, near2, grid, pair_i, pair_j):
-    """The pairs (i < j) with |x_j - x_i|^2 < near2, ordered by i then j, as (count, i's, j's)
-    (the arrays grown when needed). Cells of side >= sqrt(near2): each pair is found once, from
-    the agent whose cell comes first (its own cell, later slots; the next cell of its row; the
-    three cells of the next row)."""
+@njit(cache=True, **NOALIAS)
+def _near_pairs(x, y, n, near2, grid, pair_i, pair_j, count, scratch):
+    """The number of pairs (i < j) with |x_j - x_i|^2 < near2, written to pair_i, pair_j
+    ordered by i then j; -1 when they do not fit (scratch: as long as pair_i; count: int64[n + 1]).
+    Cells of side >= sqrt(near2): each pair is found once, from the agent whose cell comes first
+    (its own cell, later slots; the next cell of its row; the three cells of the next row)."""
     build(grid, x, y, n)
-    count = np.zeros(n + 1, np.int64)
-    while True:  # the scan stops when the pair arrays are full: grow them and scan again
-        n_pairs = _scan_pairs(n, near2, borrow(grid), pair_i, pair_j, count)
-        if n_pairs >= 0:
-            break
-        pair_i = np.empty(2 * pair_i.shape[0] + 16, np.int64)
-        pair_j = np.empty(2 * pair_j.shape[0] + 16, np.int64)
-        count[:] = 0
+    for i in range(n + 1):
+        count[i] = 0
+    n_pairs = _scan_pairs(n, near2, borrow(grid), pair_i, pair_j, count)
+    if n_pairs < 0:
+        return -1
     # order by i (counting sort), then by j within each i (insertion sort: a few partners each)
-    _sort_pairs(n, n_pairs, pair_i, pair_j, count, np.empty(n_pairs, np.int64))
-    return n_pairs, pair_i, pair_j
+    _sort_pairs(n, n_pairs, pair_i, pair_j, count, scratch)
+    return n_pairs
 
 
 @njit(cache=True, **NOALIAS)
@@ -304,10 +319,21 @@ def _sort_pairs(n, n_pairs, pair_i, pair_j, count, sorted_j):
 
 
 @njit(cache=True)
-def collide(p, x, y, n, sx, sy):
+def init(p, n):
+    """`collide`'s state for one episode: the neighbour list kept across its ticks (room for
+    none below GRID_MIN_AGENTS, where every pair is tested)."""
+    return new_neighbours(n if n >= GRID_MIN_AGENTS and p[0] > 0.0 else 0, p[2])
+
+
+@njit(cache=True, inline="always")  # the state is many arrays: no call that copies them at small N
+def collide(p, x, y, n, sx, sy, state=None):
+    """Resolve the tick's collisions; `state`: `init(p, n)`, kept across the episode's ticks
+    (None: a list for this call alone)."""
     radius = p[0]
     passes = int(p[1])
     if n < GRID_MIN_AGENTS or radius <= 0.0:
         resolve_collisions(x, y, n, radius, passes, sx, sy)
+    elif state is None:
+        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, p[3], new_neighbours(n, p[2]))
     else:
-        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, p[3], new_grid(n, p[2]))
+        resolve_collisions_grid(x, y, n, radius, passes, sx, sy, p[3], state)

@@ -55,6 +55,27 @@ def test_world_plugin_spawns_and_collides(tmp_path):
         assert h["fitness"] == pytest.approx([1.0] * 4, abs=1e-12)
 
 
+def counted_ring_score(ticks=60, window=30) -> float:
+    """mean_radius of `counting_ring`: the mean of 1 + 1 / t over the window's ticks t."""
+    return float(np.mean([1 + 1 / t for t in range(ticks - window + 1, ticks + 1)]))
+
+
+def test_stateful_world_keeps_one_state_per_episode(tmp_path):
+    """A world's state lives through its episode's ticks and belongs to that episode alone: the
+    symbolic path (one episode a task) and the SNN's (several episodes of a network side by side,
+    here three spawns) score the hand-computed count; a shared or fresh state would not."""
+    d = plugin_dir(tmp_path, "ext_stateful_world", "ext_dynamics", "ext_fitness")
+    swarmlab(tmp_path, d, ["world=counting_ring", "dynamics=still", "fitness=mean_radius", "optimizer.popsize=4",
+                           *TINY])
+    for h in history(tmp_path):
+        assert h["fitness"] == pytest.approx([counted_ring_score()] * 4, rel=1e-12)
+    net = forward_network(tmp_path / "forward.json")
+    out = tmp_path / "snn.json"
+    swarmlab(tmp_path, d, [f"genome={net}", "seeds=3", "first_seed=0", "world=counting_ring", "dynamics=still",
+                           "fitness=mean_radius", f"output={out}"], module="swarmlab.evaluate")
+    assert json.loads(out.read_text())["scores"] == pytest.approx([counted_ring_score()] * 3, rel=1e-12)
+
+
 def test_dynamics_plugin_runs(tmp_path):
     d = plugin_dir(tmp_path, "ext_dynamics", "ext_fitness")
     swarmlab(tmp_path, d, ["dynamics=still", "fitness=mean_radius", "optimizer.popsize=4", *TINY])

@@ -94,11 +94,53 @@ def test_grid_collisions_equal_all_pairs(on_borders, skin):
         passes = int(rng.integers(1, 5))
         xa, ya, xg, yg = x.copy(), y.copy(), x.copy(), y.copy()
         world.resolve_collisions(xa, ya, n, R, passes, np.empty(n), np.empty(n))
-        world.resolve_collisions_grid(xg, yg, n, R, passes, np.empty(n), np.empty(n), skin, grid.new_grid(n, h))
+        world.resolve_collisions_grid(xg, yg, n, R, passes, np.empty(n), np.empty(n), skin, world.new_neighbours(n, h))
         np.testing.assert_array_equal(xg, xa)
         np.testing.assert_array_equal(yg, ya)
         overlaps += int(np.any(xa != x))
     assert overlaps > 10
+
+
+@pytest.mark.parametrize("step", [0.002, 0.02, 0.1])  # the list kept for many ticks / a few / made every tick
+def test_neighbour_list_kept_across_ticks_equals_all_pairs(step):
+    """One list carried through a moving scene (bodies walking, pushed apart each tick): every
+    tick's result equals the all-pairs one, whether the list is kept or made again."""
+    rng = np.random.default_rng(21)
+    n, skin = 400, world.SKIN * 2 * R
+    h = grid.cell_size(2 * R + skin)
+    x, y, heading = scene(rng, n, 3.0, True, h)
+    neighbours = world.new_neighbours(n, h)
+    kept = pushed = 0
+    for _ in range(40):
+        x += step * np.cos(heading)
+        y += step * np.sin(heading)
+        heading += rng.normal(0, 0.3, n)
+        xa, ya = x.copy(), y.copy()
+        world.resolve_collisions(xa, ya, n, R, 3, np.empty(n), np.empty(n))
+        listed, made_at = neighbours[1][0], neighbours[2].copy()
+        pushed += int(np.any(xa != x))
+        world.resolve_collisions_grid(x, y, n, R, 3, np.empty(n), np.empty(n), skin, neighbours)
+        np.testing.assert_array_equal(x, xa)
+        np.testing.assert_array_equal(y, ya)
+        kept += int(listed >= 0 and np.array_equal(neighbours[2], made_at))
+    assert pushed == 40
+    assert (kept > 20) if step == 0.002 else (kept == 0) if step == 0.1 else (0 < kept < 40)
+
+
+def test_neighbour_list_that_outgrows_its_room_equals_all_pairs():
+    """A pile far denser than the list's room (PAIRS_PER_AGENT a body): bigger arrays for the
+    call, the same pushes, and no list kept for the next call."""
+    rng = np.random.default_rng(4)
+    n, skin = 200, world.SKIN * 2 * R
+    h = grid.cell_size(2 * R + skin)
+    x, y = rng.uniform(-0.2, 0.2, n), rng.uniform(-0.2, 0.2, n)
+    xa, ya = x.copy(), y.copy()
+    neighbours = world.new_neighbours(n, h)
+    world.resolve_collisions(xa, ya, n, R, 2, np.empty(n), np.empty(n))
+    world.resolve_collisions_grid(x, y, n, R, 2, np.empty(n), np.empty(n), skin, neighbours)
+    np.testing.assert_array_equal(x, xa)
+    np.testing.assert_array_equal(y, ya)
+    assert neighbours[1][0] == -1
 
 
 def test_collide_chooses_the_grid_for_large_swarms_with_the_same_result():
@@ -156,15 +198,23 @@ def test_grid_sensing_with_memory_equals_all_pairs(mode):
     assert np.any(memory >= 0)
 
 
-def test_near_pairs_grow_their_arrays_and_list_every_close_pair_in_order():
+def test_near_pairs_list_every_close_pair_in_order_or_say_they_do_not_fit():
     """The neighbour list of the collision grid: every pair closer than the reach, once, ordered
-    by i then j, also when it outgrows the arrays it was given (here: room for one pair)."""
+    by i then j; -1 when the arrays given have too little room."""
     rng = np.random.default_rng(8)
     n, reach = 400, 0.3
     x, y = rng.uniform(-1.5, 1.5, n), rng.uniform(-1.5, 1.5, n)  # dense: several partners each
-    count, pair_i, pair_j = world._near_pairs(x, y, n, reach * reach, grid.new_grid(n, grid.cell_size(reach)),
-                                              np.empty(1, np.int64), np.empty(1, np.int64))
+    g = grid.new_grid(n, grid.cell_size(reach))
+
+    def near(room):
+        pair_i, pair_j = np.empty(room, np.int64), np.empty(room, np.int64)
+        count = world._near_pairs(x, y, n, reach * reach, g, pair_i, pair_j, np.zeros(n + 1, np.int64),
+                                  np.empty(room, np.int64))
+        return count, pair_i, pair_j
+
     d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
     want = [(i, j) for i in range(n) for j in range(i + 1, n) if d2[i, j] < reach * reach]
+    count, pair_i, pair_j = near(40 * n)
     assert count == len(want) > 4 * n
     assert list(zip(pair_i[:count].tolist(), pair_j[:count].tolist())) == want
+    assert near(len(want) // 2)[0] == -1

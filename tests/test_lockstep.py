@@ -260,10 +260,9 @@ def test_kernels_are_compiled_without_overlap_checks():
 
     assert NOALIAS == {"noalias": True}
     for fn in (lockstep.lockstep_cycles, lockstep.lockstep_table_spikes, world.resolve_collisions,
-               world.resolve_collisions_grid, world._scan_pairs, world._sort_pairs, grid.build, sensors.sense,
-               sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
+               world.resolve_collisions_grid, world._near_pairs, world._scan_pairs, world._sort_pairs, grid.build,
+               sensors.sense, sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__
-    assert "noalias" not in world._near_pairs.targetoptions  # it returns arrays it was given
 
 
 def test_float_leak_product_is_the_integer_one_below_the_ring_bound():

@@ -170,12 +170,36 @@ GOOD_FITNESS = '''
 '''
 
 
+STATEFUL_WORLD_WITHOUT_INIT = '''
+    from dataclasses import dataclass
+    from numba import njit
+    from swarmlab.contracts import World
+    from swarmlab.registry import worlds
+
+    @dataclass
+    class C:
+        name: str = "forgetful"
+
+    @worlds.register("forgetful", C)
+    class W(World):
+        kernel_module = __name__
+        stateful = True
+        def spawn(self, seeds):
+            raise RuntimeError("never reached")
+
+    @njit
+    def collide(p, x, y, n, sx, sy, state):
+        pass
+'''
+
+
 @pytest.mark.parametrize("case,source,needle", [
     ("import", "import nowhere_to_be_found\n", "plugin failed to import: ModuleNotFoundError"),
     ("duplicate", GOOD_FITNESS.format(name="circliness", tail=""), "fitness=circliness is already registered by"),
     ("contract", GOOD_FITNESS.format(name="nokernel", tail="").replace("        kernel_module = __name__\n", ""),
      "does not meet the fitness contract: missing kernel_module"),
     ("kernel", GOOD_FITNESS.format(name="notick", tail=""), "kernel_module notick_plugin does not define tick"),
+    ("stateful", STATEFUL_WORLD_WITHOUT_INIT, "kernel_module stateful_plugin does not define init"),
 ])
 def test_a_broken_plugin_is_refused_in_one_line(tmp_path, case, source, needle):
     d = _bad_plugin(tmp_path, "notick_plugin" if case == "kernel" else f"{case}_plugin", source)
