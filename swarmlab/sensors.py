@@ -274,8 +274,10 @@ def _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
 def _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack):
     """Does agent i still see the agent it saw last tick (memory[i], -1 for none)?"""
     m = memory[i]
-    return (m >= 0 and m < x.shape[0] and m != i
-            and _visible(x[m] - xi, y[m] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack))
+    # plain ifs: numba compiled the same test as one `and` chain about 6x slower (measured)
+    if m < 0 or m >= x.shape[0] or m == i:
+        return False
+    return _visible(x[m] - xi, y[m] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack)
 
 
 @njit(cache=True, **NOALIAS)

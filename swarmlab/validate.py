@@ -185,7 +185,7 @@ def estimate(configs: dict[str, Any]) -> dict[str, Any]:
     trajectory = ticks * n * 4 * 8  # the recorded episode of the figure
     genomes = pop * 2048  # a genome, its history entry and the optimiser's bookkeeping
     cores = os.cpu_count() or 1
-    per_job = n * 20 * 8
+    per_job = n * 100 * 8  # an episode's arrays, the sensor's grid and the collisions' neighbour list
     neurons = 0
     cycles = 0
     if getattr(configs["controller"], "name", "") == "snn":
