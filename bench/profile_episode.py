@@ -24,7 +24,7 @@ from numba.extending import intrinsic
 from swarmlab.borrow import borrow, keep
 from swarmlab.dynamics import step
 from swarmlab.fitness import tick
-from swarmlab.sensors import sense
+from swarmlab.sensors import init as sensor_init, sense
 from swarmlab.world import collide, init as world_init
 
 MILLER = np.array([[0.8, 0.5, 0.85, 0.4]])
@@ -49,9 +49,10 @@ def make_profiled(act, init):
         own_memory = np.full(memory_words * n, -1, np.int64)  # the sensor's, as in the kernel
         own_state = init(controller_p, 0, n)
         own_world = world_init(world_p, n)  # the collisions' neighbour list, kept across ticks
+        own_sensor = sensor_init(sensor_p, n)  # the sensor's cell lists, kept across ticks
         # borrowed views, as the kernel passes them (swarmlab.borrow)
-        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state, world_state = borrow(
-            own + (own_memory, own_state, own_world))
+        x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state, world_state, sensor_state = borrow(
+            own + (own_memory, own_state, own_world, own_sensor))
         for t in range(ticks):
             c0 = _cycles()
             act(controller_p, state, 0, reading, v, w, n)
@@ -60,7 +61,7 @@ def make_profiled(act, init):
             c2 = _cycles()
             collide(world_p, x, y, n, sx, sy, world_state)
             c3 = _cycles()
-            sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t, memory)
+            sense(sensor_p, x, y, hx, hy, radius, n, reading, 0, t, memory, sensor_state)
             c4 = _cycles()
             if t >= first_tick:  # as in the kernel: only the ticks the fitness reads
                 tick(fitness_p, x, y, hx, hy, n, out)
@@ -73,7 +74,7 @@ def make_profiled(act, init):
             acc[4] += c5 - c4
             acc[5] += c6 - c5  # the counter's own cost
         result = out[0]
-        keep((own, own_memory, own_state, own_world))
+        keep((own, own_memory, own_state, own_world, own_sensor))
         return result
     return profiled
 

@@ -23,7 +23,9 @@ agent pays one sin / cos per tick):
     sensor.sense(p, x, y, hx, hy, radius, n, reading, noise_key, tick)  write reading[i] in 0 .. n_values-1
                                                    (a sensor with `memory = k > 0` also gets a last
                                                    argument memory: int64[k n], -1 at the start of
-                                                   each episode, kept across its ticks, the sensor's own)
+                                                   each episode, kept across its ticks, the sensor's own;
+                                                   a `stateful` sensor defines init(p, n) -> state as a
+                                                   world does and gets the state as the last argument)
     controller.init(p, c, n) -> state              per-episode state of candidate c (any numba value)
     controller.act(p, state, c, reading, v, w, n)  write the controls v[i], w[i] from last tick's reading
     controller.make_act(encode, decode) -> act     instead of `act`, for controllers with `uses_codec`
@@ -90,10 +92,12 @@ class Dynamics(KernelPart):
 
 class Sensor(KernelPart):
     """Sensing. Context: `world`. Readings are integers 0 .. n_values - 1. `memory`: int64
-    words per agent the episode keeps for `sense` across ticks (0: `sense` gets no memory)."""
+    words per agent the episode keeps for `sense` across ticks (0: `sense` gets no memory).
+    `stateful`: the kernel module also defines `init(p, n) -> state` for `sense`."""
 
     n_values: int = 2
     memory: int = 0
+    stateful: bool = False
     kernel_functions = ("sense",)
 
 
@@ -275,6 +279,6 @@ def _raises_not_implemented(fn) -> bool:
 def kernel_functions(group: str, cls: type) -> tuple[str, ...]:
     if group == "controller":
         return ("init", "make_act") if getattr(cls, "uses_codec", False) else ("init", "act")
-    if group == "world" and getattr(cls, "stateful", False):
-        return ("collide", "init")
+    if group in ("world", "sensor") and getattr(cls, "stateful", False):
+        return CONTRACTS[group].kernel_functions + ("init",)
     return CONTRACTS[group].kernel_functions

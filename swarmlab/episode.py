@@ -44,7 +44,7 @@ from numba import njit, prange
 from swarmlab.borrow import borrow, keep
 from {world} import collide as world_collide{world_init_import}
 from {dynamics} import step as dynamics_step
-from {sensor} import sense as sensor_sense
+from {sensor} import sense as sensor_sense{sensor_init_import}
 {controller_import}
 from {fitness} import tick as fitness_tick
 
@@ -77,7 +77,7 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, 
         own_reading = np.zeros(lanes, np.int64)
         own_sx = np.empty(n)
         own_sy = np.empty(n)
-{sensor_memory}{world_state}
+{sensor_memory}{world_state}{sensor_state}
         own_state = controller_init(controller_p, c, lanes)
         # the tick loop passes borrowed views (swarmlab.borrow): no atomic reference counts per call
         x, y, heading, hx, hy, v, w = borrow((own_x, own_y, own_heading, own_hx, own_hy, own_v, own_w))
@@ -87,14 +87,14 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, 
             controller_act(cp, state, c, reading, v, w, lanes)
             if n_eps == 1:  # the whole arrays: no views to make
                 _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, wp, dp, sp,
-                         fp, spawn_key[job_spawn[j0]], t, first_tick, out, j0{sensor_memory_arg}{world_state_arg})
+                         fp, spawn_key[job_spawn[j0]], t, first_tick, out, j0{sensor_memory_arg}{world_state_arg}{sensor_state_arg})
             else:
                 for k in range(n_eps):
                     lo = k * n
                     hi = lo + n
                     _physics(x[lo:hi], y[lo:hi], heading[lo:hi], hx[lo:hi], hy[lo:hi], v[lo:hi], w[lo:hi],
                              reading[lo:hi], n, sx, sy, radius, wp, dp, sp, fp,
-                             spawn_key[job_spawn[j0 + k]], t, first_tick, out, j0 + k{sensor_memory_slice}{world_state_k})
+                             spawn_key[job_spawn[j0 + k]], t, first_tick, out, j0 + k{sensor_memory_slice}{world_state_k}{sensor_state_k})
             if record:
                 for k in range(n_eps):
                     for i in range(n):
@@ -103,16 +103,16 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, 
                         trajectory[j0 + k, t, i, 2] = heading[k * n + i]
                         trajectory[j0 + k, t, i, 3] = reading[k * n + i]
         keep((own_x, own_y, own_heading, own_hx, own_hy, own_v, own_w, own_reading, own_sx, own_sy,
-              own_state{sensor_memory_own}{world_state_own}))
+              own_state{sensor_memory_own}{world_state_own}{sensor_state_own}))
 
 
 @njit(cache=True, inline="always")
 def _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, dynamics_p, sensor_p, fitness_p,
-             noise_key, t, first_tick, series, j{sensor_memory_param}{world_state_param}):
+             noise_key, t, first_tick, series, j{sensor_memory_param}{world_state_param}{sensor_state_param}):
     """One episode's tick after its controllers acted: move, collide, sense, fitness features."""
     dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
     world_collide(world_p, x, y, n, sx, sy{world_state_param})
-    sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_param})
+    sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_param}{sensor_state_param})
     if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
         fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
 '''
@@ -140,26 +140,31 @@ _KERNELS: dict[str, object] = {}
 
 
 SENSOR_MEMORY = "        own_sensor_memory = np.full({words} * lanes, -1, np.int64)"
-# one state per episode of the group; the first borrowed for the one-episode path (no reference counts per tick)
-WORLD_STATE = """
-        own_world = [world_init(world_p, n) for _ in range(n_eps)]
-        world_state = borrow(own_world[0])"""
+# a stateful component's state: one per episode of the group, the first borrowed for the
+# one-episode path (no reference counts per tick)
+STATE = """
+        own_{g} = [{g}_init({g}_p, n) for _ in range(n_eps)]
+        {g}_state = borrow(own_{g}[0])"""
+
+
+def _state_fields(group: str, stateful: bool) -> dict[str, str]:
+    """The template's fields that make and pass a stateful component's per-episode state."""
+    on = {f"{group}_init_import": f", init as {group}_init", f"{group}_state": STATE.format(g=group),
+          f"{group}_state_arg": f", {group}_state", f"{group}_state_k": f", own_{group}[k]",
+          f"{group}_state_own": f", own_{group}", f"{group}_state_param": f", {group}_state"}
+    return on if stateful else dict.fromkeys(on, "")
 
 
 def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0,
-                  world_state: bool = False) -> str:
+                  stateful: tuple[str, ...] = ()) -> str:
     """The generated module's text for these component modules (group -> kernel_module);
     `sensor_memory`: the sensor's `memory` (int64 words per agent kept across ticks);
-    `world_state`: the world is `stateful` (its `init` makes the state `collide` keeps)."""
+    `stateful`: the groups (world, sensor) whose component is `stateful` (its `init` makes
+    the state its kernel keeps)."""
     act = (CODEC_ACT if uses_codec else PLAIN_ACT).format(**modules)
     words = int(sensor_memory)
     return TEMPLATE.format(
-        world_init_import=", init as world_init" if world_state else "",
-        world_state=WORLD_STATE if world_state else "",
-        world_state_arg=", world_state" if world_state else "",
-        world_state_k=", own_world[k]" if world_state else "",
-        world_state_own=", own_world" if world_state else "",
-        world_state_param=", world_state" if world_state else "",
+        **_state_fields("world", "world" in stateful), **_state_fields("sensor", "sensor" in stateful),
         controller_import=act, sensor_memory=SENSOR_MEMORY.format(words=words) if words > 0 else "",
         sensor_memory_arg=", sensor_memory" if words > 0 else "",
         sensor_memory_own=", own_sensor_memory" if words > 0 else "",
@@ -168,9 +173,10 @@ def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int 
         **modules)
 
 
-def assemble_kernel(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0, world_state: bool = False):
+def assemble_kernel(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0,
+                    stateful: tuple[str, ...] = ()):
     """The batch kernel for these component modules (compiled on first call, cached on disk)."""
-    source = kernel_source(modules, uses_codec, sensor_memory, world_state)
+    source = kernel_source(modules, uses_codec, sensor_memory, stateful)
     h = hashlib.sha256(source.encode())
     h.update(source_key().encode())  # swarmlab itself (functions the components inline)
     for name in sorted(set(modules.values())):
@@ -229,8 +235,8 @@ class Episode:
                    "fitness": fitness.kernel_module}
         if controller.uses_codec:
             modules.update(encoder=encoder.kernel_module, decoder=decoder.kernel_module)
-        self.kernel = assemble_kernel(modules, controller.uses_codec, int(getattr(sensor, "memory", 0)),
-                                      bool(getattr(world, "stateful", False)))
+        stateful = tuple(g for g, c in (("world", world), ("sensor", sensor)) if getattr(c, "stateful", False))
+        self.kernel = assemble_kernel(modules, controller.uses_codec, int(getattr(sensor, "memory", 0)), stateful)
         first = fitness.first_tick(world.ticks) if hasattr(fitness, "first_tick") else 0
         if isinstance(first, bool) or not isinstance(first, (int, np.integer)) or not 0 <= first <= world.ticks:
             raise ConfigError(f"fitness: {type(fitness).__name__}.first_tick({world.ticks}) returned {first!r}; "

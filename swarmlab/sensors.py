@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.borrow import NOALIAS, borrow, keep
+from swarmlab.borrow import NOALIAS, borrow
 from swarmlab.contracts import Sensor
 from swarmlab.errors import check, check_finite, is_number
 from swarmlab.grid import GRID_MIN_AGENTS, build, new_grid, row_slices
@@ -56,6 +56,7 @@ class BinaryCone(Sensor):
     kernel_module = "swarmlab.sensors"
     n_values = 2  # h in {0, 1}
     memory = 1  # the agent each one saw last tick (the grid path tests it first)
+    stateful = True  # `init`: the grid path's cell lists, kept across ticks
 
     def __init__(self, cfg: BinaryConeConfig, world=None, **_):
         self.cfg = cfg
@@ -133,6 +134,9 @@ def sees(dx, dy, hx, hy, rng, cos_half, sin_half, mode, radius):
 CONE_CELLS_PER_REACH = 8
 HEADING_BINS = 64
 _TABLE = 7  # index in the params where the grid table starts
+# The grid is kept across ticks while no body has moved GRID_SKIN (m) since it was made: the cell
+# table allows for a body that far from the cell it was filed in (several ticks at 0.027 m a tick; bench: 0.1 and 0.2 alike, 0.05 and 0.3 slower).
+GRID_SKIN = 0.2
 
 
 def _pseudo_inverse(pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -144,21 +148,23 @@ def _pseudo_inverse(pa: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ux, uy
 
 
-def cone_cells(rng: float, half: float, radius: float | None) -> np.ndarray:
+def cone_cells(rng: float, half: float, radius: float | None, skin: float = GRID_SKIN) -> np.ndarray:
     """Per heading bin, the cells (offsets a, b) that may hold the centre of a body of radius r
     that a cone (range rng, half-angle half) from anywhere in cell (0, 0) sees, as runs of
     cells along a row (b, a_lo, a_hi), nearest run first. Conservative: the cell's 2h x 2h
     box of possible offsets, grown by r, is tested against the cone widened by the bin's
     spread (plus margins far above rounding).
 
-    Layout: [h, r, B, ptr[0 .. B], b_0, a_lo_0, a_hi_0, b_1, ...] (floats)."""
+    A body may lie up to `skin` from the cell it is filed in (a grid kept from an earlier tick).
+
+    Layout: [h, r, skin, B, ptr[0 .. B], b_0, a_lo_0, a_hi_0, b_1, ...] (floats)."""
     r = 0.1 if radius is None else float(radius)
     h = (rng + r) / CONE_CELLS_PER_REACH
-    k = CONE_CELLS_PER_REACH + 2
+    k = CONE_CELLS_PER_REACH + 2 + int(math.ceil(skin / h))
     a, b = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1), indexing="ij")
     a, b = a.ravel(), b.ravel()
     px, py = a * h, b * h
-    grow = r + h * math.sqrt(2) + 1e-6
+    grow = r + skin + h * math.sqrt(2) + 1e-6
     edges = np.arange(HEADING_BINS + 1) * (4.0 / HEADING_BINS)
     ex, ey = _pseudo_inverse(edges)
     angles = np.unwrap(np.arctan2(ey, ex))
@@ -190,7 +196,7 @@ def cone_cells(rng: float, half: float, radius: float | None) -> np.ndarray:
         runs.sort()
         cells.append(np.array([r[1:] for r in runs], dtype=np.float64).ravel())
         ptr.append(ptr[-1] + len(runs))
-    return np.concatenate([[h, r, HEADING_BINS], ptr, *cells]).astype(np.float64)
+    return np.concatenate([[h, r, skin, HEADING_BINS], ptr, *cells]).astype(np.float64)
 
 
 @njit(cache=True, inline="always")
@@ -231,20 +237,44 @@ def _noisy(p, hit, noise_key, tick, i):
     return hit
 
 
-@njit(cache=True, **NOALIAS)
-def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory=None):
+@njit(cache=True)
+def new_grid_state(n, h):
+    """The grid path's state for n agents and cells of side h: (grid, [1: made], positions when
+    it was made x0, y0)."""
+    return new_grid(n, h), np.zeros(1, np.int64), np.empty(n), np.empty(n)
+
+
+@njit(cache=True)
+def init(p, n):
+    """`sense`'s state for one episode: the grid path's cell lists, kept across its ticks (room
+    for none where every pair is tested)."""
+    grid_path = n >= GRID_MIN_AGENTS and p.shape[0] > _TABLE
+    return new_grid_state(n if grid_path else 0, p[_TABLE] if grid_path else 1.0)
+
+
+@njit(cache=True, inline="always")  # the state is many arrays: no call that copies them at small N
+def sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory=None, state=None):
     """Write every agent's reading. `memory` (int64[n], -1 at the start of an episode and kept
     across its ticks, see `BinaryCone.memory`) is where the grid path notes the agent each one
     saw, to test that one first next tick. A reading is an OR over the other agents, so the
-    order of the tests cannot change it: the readings are the same with or without memory."""
-    if memory is None:
-        _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, np.empty(0, np.int64))
+    order of the tests cannot change it: the readings are the same with or without memory.
+    `state`: `init(p, n)`, kept across the episode's ticks (None: a grid for this call alone)."""
+    if n >= GRID_MIN_AGENTS and p.shape[0] > _TABLE and radius <= p[_TABLE + 1]:
+        if state is None:
+            own = new_grid_state(n, p[_TABLE])
+        else:
+            own = state
+        if memory is None:
+            _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, np.empty(0, np.int64), own)
+        else:
+            _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory, own)
     else:
-        _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
+        _sense_pairs(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick)
 
 
-@njit(cache=True, inline="always")
-def _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory):
+@njit(cache=True, **NOALIAS)
+def _sense_pairs(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
+    """Every pair tested (the reference, and the faster path for small swarms)."""
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
@@ -253,9 +283,6 @@ def _sense(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
     reach2 = (rng + radius) * (rng + radius)
     wedge = cos_half >= 0.0
     slack = radius + 1e-9 * (1.0 + rng + radius)
-    if n >= GRID_MIN_AGENTS and p.shape[0] > _TABLE and radius <= p[_TABLE + 1]:
-        _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory)
-        return
     for i in range(n):
         hx = hx_all[i]
         hy = hy_all[i]
@@ -281,11 +308,13 @@ def _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode,
 
 
 @njit(cache=True, **NOALIAS)
-def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory):
+def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, memory, state):
     """`sense` through cell lists: per agent, first the agent it saw last tick (with `memory`),
     then the cells of its heading bin, nearest first, stopping at the first body seen (the same
     predicate on every pair it tests; the pairs it skips cannot be seen, so the readings equal
-    the all-pairs loop's)."""
+    the all-pairs loop's). The grid in `state` is made again once some body has moved 0.9 of
+    the table's skin since it was made; until then the bodies are tested at their current
+    positions, each filed in the cell of its earlier one, which the table allows for."""
     rng = p[0]
     cos_half = p[1]
     sin_half = p[2]
@@ -295,20 +324,36 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
     wedge = cos_half >= 0.0
     slack = radius + 1e-9 * (1.0 + rng + radius)
     remember = memory.shape[0] >= n
-    n_bins = int(p[_TABLE + 2])
-    ptr0 = _TABLE + 3
+    skin = p[_TABLE + 2]
+    n_bins = int(p[_TABLE + 3])
+    ptr0 = _TABLE + 4
     cells0 = ptr0 + n_bins + 1
-    own_grid = new_grid(n, p[_TABLE])
-    build(own_grid, x, y, n)
+    own_grid, made, x0, y0 = state
+    fresh = made[0] == 0
+    if not fresh:
+        reach = 0.9 * skin
+        moved2 = 0.0
+        for m in range(n):
+            ex = x[m] - x0[m]
+            ey = y[m] - y0[m]
+            moved2 = max(moved2, ex * ex + ey * ey)
+        fresh = not moved2 < reach * reach
+    if fresh:
+        build(own_grid, x, y, n)
+        for m in range(n):
+            x0[m] = x[m]
+            y0[m] = y[m]
+        made[0] = 1
     grid = borrow(own_grid)  # no reference counts for the tuple passed per cell run (swarmlab.borrow)
-    order, gx, gy, gcx, gcy = grid[3:8]
+    order, gcx, gcy = grid[3], grid[6], grid[7]
+    inv_h = grid[0][0]
     scale = n_bins / 4.0
     for pi in range(n):  # in cell order: neighbours are near in memory
         i = order[pi]
         hx = hx_all[i]
         hy = hy_all[i]
-        xi = gx[pi]
-        yi = gy[pi]
+        xi = x[i]
+        yi = y[i]
         if remember and _seen_before(memory, i, x, y, xi, yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
                                      wedge, slack):
             reading[i] = _noisy(p, 1, noise_key, tick, i) if noisy else 1
@@ -316,8 +361,8 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
         k_bin = int(_pseudo_angle(hx, hy) * scale)
         if k_bin >= n_bins:
             k_bin = n_bins - 1
-        ci = gcx[pi]
-        ri = gcy[pi]
+        ci = np.int64(math.floor(xi * inv_h))  # its cell now (the table allows for the others' moves)
+        ri = np.int64(math.floor(yi * inv_h))
         forward = hx >= 0.0
         hit = 0
         seen = -1
@@ -334,10 +379,11 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
                     cx = gcx[pos]
                     if gcy[pos] != ty or cx < lo_x or cx > hi_x or pos == pi:
                         continue
-                    if _visible(gx[pos] - xi, gy[pos] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
+                    j = order[pos]
+                    if _visible(x[j] - xi, y[j] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
                                 wedge, slack):
                         hit = 1
-                        seen = order[pos]
+                        seen = j
                         break
                 if hit == 1:
                     break
@@ -346,4 +392,3 @@ def _sense_grid(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick, me
         if remember:
             memory[i] = seen
         reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit
-    keep(own_grid)

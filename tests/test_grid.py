@@ -198,6 +198,33 @@ def test_grid_sensing_with_memory_equals_all_pairs(mode):
     assert np.any(memory >= 0)
 
 
+@pytest.mark.parametrize("step", [0.005, 0.05, 0.5])  # the grid kept for many ticks / a few / made every tick
+def test_grid_sensing_kept_across_ticks_equals_all_pairs(step):
+    """One grid state (and memory) carried through a moving scene: every tick's readings equal
+    the all-pairs ones, while the bodies drift up to the table's skin from the cells they were
+    filed in, and after the grid is made again."""
+    rng = np.random.default_rng(13)
+    cone = BinaryCone(BinaryConeConfig(fov=0.4, range=3.6))
+    cone.radius = R
+    p = cone.kernel_params()
+    n = 300
+    x, y, heading = scene(rng, n, 6.0, True, p[sensors._TABLE])
+    memory, state = np.full(n, -1, np.int64), sensors.init(p, n)
+    kept = 0
+    for t in range(40):
+        hx, hy = np.cos(heading), np.sin(heading)
+        got, want = np.empty(n, np.int64), np.empty(n, np.int64)
+        made_at = state[2].copy()
+        sensors.sense(p, x, y, hx, hy, R, n, got, 0, t, memory, state)
+        reference_sense(p, x, y, hx, hy, R, n, want)
+        np.testing.assert_array_equal(got, want)
+        kept += int(t > 0 and np.array_equal(state[2], made_at))
+        x += step * hx
+        y += step * hy
+        heading += rng.normal(0, 0.5, n)
+    assert (kept > 20) if step == 0.005 else (kept == 0) if step == 0.5 else (0 < kept < 39)
+
+
 def test_near_pairs_list_every_close_pair_in_order_or_say_they_do_not_fit():
     """The neighbour list of the collision grid: every pair closer than the reach, once, ordered
     by i then j; -1 when the arrays given have too little room."""

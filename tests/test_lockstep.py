@@ -261,7 +261,7 @@ def test_kernels_are_compiled_without_overlap_checks():
     assert NOALIAS == {"noalias": True}
     for fn in (lockstep.lockstep_cycles, lockstep.lockstep_table_spikes, world.resolve_collisions,
                world.resolve_collisions_grid, world._near_pairs, world._scan_pairs, world._sort_pairs, grid.build,
-               sensors.sense, sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
+               sensors._sense_pairs, sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__
 
 
