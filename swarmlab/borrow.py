@@ -47,6 +47,20 @@ def borrow(typingctx, value):
 
 
 @intrinsic
+def borrow_item(typingctx, items, k):
+    """`borrow(items[k])` for a list `items`, without the reference counts of taking the item
+    out of the list first (one atomic per array it holds). No bounds check: 0 <= k < len(items)."""
+    def codegen(context, builder, signature, args):
+        from numba.cpython.listobj import ListInstance
+
+        item = ListInstance(context, builder, signature.args[0], args[0]).getitem(args[1])
+        return _borrowed(context, builder, signature.return_type, item)
+    if not isinstance(items, types.List):
+        return None
+    return items.dtype(items, k), codegen
+
+
+@intrinsic
 def keep(typingctx, value):
     """A use of `value` here: it stays alive (its owner's reference held) up to this point."""
     def codegen(context, builder, signature, args):

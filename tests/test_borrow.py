@@ -5,7 +5,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 from numba.typed import List
 
-from swarmlab.borrow import borrow, keep
+from swarmlab.borrow import borrow, borrow_item, keep
 
 
 @intrinsic
@@ -98,3 +98,23 @@ def _with_list(reps):
 
 def test_members_that_are_not_arrays_stay_ordinary_references():
     assert _with_list(1000) == 1000 * 1.5 + 1000 * 1.5 + 1.5
+
+
+@njit
+def _list_items(n):
+    own = [(np.full(n, float(k)), np.arange(k + 1)) for k in range(3)]
+    out = np.zeros(3)
+    addresses = np.zeros(3, np.int64)
+    for k in range(3):
+        a, b = borrow_item(own, k)
+        a[0] += 1.0  # writes reach the list's own arrays
+        out[k] = a.sum() + b.shape[0]
+        addresses[k] = _meminfo_address(a)
+    return out, addresses, own[1][0][0]
+
+
+def test_borrow_item_gives_a_list_items_arrays_without_reference_counts():
+    out, addresses, first = _list_items(4)
+    np.testing.assert_array_equal(out, [1.0 + 1, 5.0 + 2, 9.0 + 3])
+    assert not addresses.any()
+    assert first == 2.0
