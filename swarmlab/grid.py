@@ -30,7 +30,7 @@ from numba import njit
 
 from swarmlab.borrow import NOALIAS
 
-GRID_MIN_AGENTS = 64  # from this many agents on, collisions and sensing use the grid
+GRID_MIN_AGENTS = 36  # from this many agents on, collisions and sensing use the grid (crossover measured at 34-36)
 
 # relative slack of a cell over the interaction range: floor(x / h) may round either way at a border
 _SLACK = 1e-9

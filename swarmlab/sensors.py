@@ -290,8 +290,9 @@ def _sense_pairs(p, x, y, hx_all, hy_all, radius, n, reading, noise_key, tick):
         yi = y[i]
         hit = 0
         for j in range(n):
-            if j != i and _visible(x[j] - xi, y[j] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2,
-                                   wedge, slack):
+            if j == i:
+                continue
+            if _visible(x[j] - xi, y[j] - yi, hx, hy, rng, cos_half, sin_half, mode, radius, reach2, wedge, slack):
                 hit = 1
                 break
         reading[i] = _noisy(p, hit, noise_key, tick, i) if noisy else hit
