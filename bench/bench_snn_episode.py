@@ -8,7 +8,10 @@ with caspyan (the paper author's pure-Python Caspian) driving every robot while 
 compiled physics moves them tick by tick. The caspyan episode's circliness is printed
 beside swarmlab's: with identical processors they are the same number. The batch runs up to 8
 episodes of the network side by side (SNNController.lanes); the line below each network also
-gives one episode per task, and the symbolic episode measured beside it.
+gives one episode per task, and the symbolic episode measured beside it: the SNN / symbolic
+ratio takes the minimum of each over --ratio-rounds rounds that alternate the two on one core
+(a machine whose speed drifts then slows both alike; measured one after the other, the ratio
+read x2.9-x5.5 within minutes).
 """
 from __future__ import annotations
 
@@ -32,28 +35,28 @@ def network_path(name: str) -> Path:
     raise FileNotFoundError(name)
 
 
-def symbolic_ms(n_episodes: int) -> float:
+def symbolic_ms(n_episodes: int, repeats: int = 3, ep=None) -> float:
     from swarmlab.assembly import episode_for
 
     numba.set_num_threads(1)
-    ep = episode_for([])
+    ep = episode_for([]) if ep is None else ep
     genomes = np.array([MILLER] * n_episodes)
     ep.run(genomes[:1])
     best = np.inf
-    for _ in range(3):
+    for _ in range(repeats):
         t = time.process_time()
         ep.run(genomes)
         best = min(best, time.process_time() - t)
     return 1000 * best / n_episodes
 
 
-def swarmlab_ms(ep, net, n_episodes: int, threads: int) -> tuple[float, float]:
+def swarmlab_ms(ep, net, n_episodes: int, threads: int, repeats: int = 3) -> tuple[float, float]:
     numba.set_num_threads(threads)
     ep.run([net], spawn_seeds=[0])  # warm-up
     seeds = list(range(n_episodes))
     clock = time.process_time if threads == 1 else time.perf_counter  # one core: CPU time, not wall
     best = np.inf
-    for _ in range(3):
+    for _ in range(repeats):
         t = clock()
         res = ep.run([net], spawn_seeds=seeds)
         best = min(best, clock() - t)
@@ -65,6 +68,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--pre", type=int, default=3)
     ap.add_argument("--no-caspyan", action="store_true")
+    ap.add_argument("--ratio-rounds", type=int, default=5, help="alternating SNN / symbolic rounds for the ratio")
     args = ap.parse_args()
     from swarmlab.assembly import episode_for
     from swarmlab.oracles import caspyan_episode
@@ -73,6 +77,7 @@ def main() -> None:
 
     cores = numba.config.NUMBA_NUM_THREADS
     ep = episode_for(["controller=snn", f"controller.pre={args.pre}"])
+    sym_ep = episode_for([])
     print(f"SNN episodes: N=10, T=1000, pre={args.pre}; {cores} cores; 1 core: CPU time, min of 3")
     print(f"{'network':<26}{'1 core ms/ep':>14}{f'{cores} cores ms/ep':>16}{'caspyan ms/ep':>16}{'ratio':>9}"
           f"{'circliness swarmlab / caspyan':>32}")
@@ -91,8 +96,14 @@ def main() -> None:
         alone, alone_score = swarmlab_ms(ep, net, args.episodes, 1)
         ep.episodes_together = together
         assert alone_score == score
-        sym = symbolic_ms(args.episodes)  # measured again beside each network, same core, same run
-        print(f"{'':<26}symbolic episode (miller genome) {sym:.2f} ms on 1 core: SNN / symbolic = x{one / sym:.2f} "
+        # the ratio: SNN and symbolic alternating on one core, the minimum of each
+        sym = symbolic_ms(args.episodes, 1, sym_ep)
+        side = one
+        for _ in range(args.ratio_rounds):
+            side = min(side, swarmlab_ms(ep, net, args.episodes, 1, 1)[0])
+            sym = min(sym, symbolic_ms(args.episodes, 1, sym_ep))
+        print(f"{'':<26}symbolic episode (miller genome) {sym:.2f} ms on 1 core, alternating with the SNN one "
+              f"({side:.2f} ms), {args.ratio_rounds} rounds: SNN / symbolic = x{side / sym:.2f} "
               f"({together} episodes side by side); one episode per task {alone:.2f} ms = x{alone / sym:.2f}")
 
 
