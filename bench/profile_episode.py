@@ -24,8 +24,10 @@ from numba.extending import intrinsic
 from swarmlab.borrow import borrow, keep
 from swarmlab.dynamics import step
 from swarmlab.fitness import tick
-from swarmlab.sensors import init as sensor_init, sense
-from swarmlab.world import collide, init as world_init
+from swarmlab.sensors import init as sensor_init
+from swarmlab.sensors import sense
+from swarmlab.world import collide
+from swarmlab.world import init as world_init
 
 MILLER = np.array([[0.8, 0.5, 0.85, 0.4]])
 PARTS = ("controller", "dynamics", "collisions", "sensing", "fitness")

@@ -135,7 +135,8 @@ CONE_CELLS_PER_REACH = 8
 HEADING_BINS = 64
 _TABLE = 7  # index in the params where the grid table starts
 # The grid is kept across ticks while no body has moved GRID_SKIN (m) since it was made: the cell
-# table allows for a body that far from the cell it was filed in (several ticks at 0.027 m a tick; bench: 0.1 and 0.2 alike, 0.05 and 0.3 slower).
+# table allows for a body that far from the cell it was filed in (several ticks at 0.027 m a
+# tick; at N = 1000, 0.1 and 0.2 measured alike, 0.05 and 0.3 slower).
 GRID_SKIN = 0.2
 
 
@@ -160,7 +161,7 @@ def cone_cells(rng: float, half: float, radius: float | None, skin: float = GRID
     Layout: [h, r, skin, B, ptr[0 .. B], b_0, a_lo_0, a_hi_0, b_1, ...] (floats)."""
     r = 0.1 if radius is None else float(radius)
     h = (rng + r) / CONE_CELLS_PER_REACH
-    k = CONE_CELLS_PER_REACH + 2 + int(math.ceil(skin / h))
+    k = CONE_CELLS_PER_REACH + 2 + math.ceil(skin / h)
     a, b = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1), indexing="ij")
     a, b = a.ravel(), b.ravel()
     px, py = a * h, b * h

@@ -144,7 +144,7 @@ def resolve_collisions(x, y, n, radius, passes, dx, dy):
 # the skin since it was made. Agents move at most v_max dt (0.027 m at the paper's settings) a
 # tick, so a skin of a diameter (0.15 m) lasts a few ticks (`bench/bench_growth.py`).
 SKIN = 1.0
-PAIRS_PER_AGENT = 16  # the list's room (it is made afresh each pass of a tick that outgrows it)
+PAIRS_PER_AGENT = 16  # the list's room (a call that outgrows it lists into bigger arrays of its own, kept by no one)
 
 
 @njit(cache=True)
