@@ -192,7 +192,9 @@ def estimate(configs: dict[str, Any]) -> dict[str, Any]:
         opt = configs["optimizer"]
         neurons = 6 + int(getattr(opt, "starting_nodes", 10)) * 4
         cycles = int(configs["controller"].pre) + int(getattr(configs.get("decoder"), "cycles", 10))
-        per_job += n * neurons * 300 * 8  # processor state with its delay ring per agent
+        # processor state with its delay ring per lane: a task advances up to `lanes` agents together
+        lanes = max(n, int(getattr(registry.controllers.entry(configs["controller"].name).cls, "lanes", 1)) // n * n)
+        per_job += (lanes + 15) // 16 * 16 * neurons * 300 * 8
         genomes += pop * neurons * 64
     memory = series + reduce_tmp + trajectory + genomes + per_job * cores
     work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + NEURON_CYCLE_SECONDS * n * neurons * cycles)
