@@ -82,21 +82,86 @@ class PlaneWorld(World):
 
 
 def spawn_square(seed: int, n: int, side: float, radius: float, max_tries: int) -> tuple[np.ndarray, np.ndarray]:
+    """Positions drawn uniform in the square, each redrawn while it overlaps an earlier one
+    (distance <= 2r; at most max_tries draws an agent), then the headings. A second generator
+    on the same seed reads the draws ahead in blocks for a compiled placement through cell lists
+    (O(N); testing every earlier agent was O(N^2), 1.5 s at N = 10,000); the seed's generator
+    then skips exactly the draws used, so every number is the one the draws in turn would give."""
     rng = np.random.default_rng(seed)
-    pos = np.empty((n, 2))
+    ahead = np.random.default_rng(seed)
     min_d2 = (2.0 * radius) ** 2
-    for i in range(n):
-        for _ in range(max_tries):
-            p = rng.uniform(-side / 2, side / 2, size=2)
-            if i == 0 or np.min(np.sum((pos[:i] - p) ** 2, axis=1)) > min_d2:
-                pos[i] = p
-                break
-        else:
+    pos = np.empty((n, 2))
+    n_buckets = 16
+    while n_buckets < 2 * n:
+        n_buckets *= 2
+    head = np.full(n_buckets, -1, np.int64)  # cell lists: the last agent of each bucket, then chained
+    chain = np.empty(n, np.int64)
+    cells = np.empty((n, 2), np.int64)
+    h = cell_size(2.0 * radius)
+    drawn = np.empty((0, 2))
+    placed = used = tries = consumed = 0
+    while placed < n:
+        if used == drawn.shape[0]:
+            consumed += used
+            drawn = ahead.uniform(-side / 2, side / 2, size=(max(64, n - placed), 2))
+            used = 0
+        placed, used, tries, failed = _place(pos, placed, drawn, used, tries, min_d2, 1.0 / h, max_tries,
+                                             head, chain, cells)
+        if failed:
             raise ConfigError(
                 f"world.arena_size: {n} agents of radius {radius} m do not fit without overlap in a {side} m square"
             )
+    rng.uniform(-side / 2, side / 2, size=(consumed + used, 2))  # the position draws, skipped
     heading = rng.uniform(0.0, 2.0 * math.pi, size=n)
     return pos, heading
+
+
+@njit(cache=True, inline="always")
+def _spawn_bucket(cx, cy, mask):
+    return ((cx * np.int64(0x9E3779B1)) ^ (cy * np.int64(0x85EBCA77))) & mask
+
+
+@njit(cache=True)
+def _place(pos, placed, drawn, used, tries, min_d2, inv_h, max_tries, head, chain, cells):
+    """Place agents placed, placed + 1, ... from the draws drawn[used:]: a draw is taken when no
+    earlier agent lies within d^2 <= min_d2 (those are in the 3 x 3 cells around it, cells of
+    side >= 2r), else the agent draws again, max_tries times at most. Returns (placed, used,
+    tries of the agent being placed, failed)."""
+    n = pos.shape[0]
+    mask = head.shape[0] - 1
+    while placed < n:
+        if used == drawn.shape[0]:
+            return placed, used, tries, False
+        px = drawn[used, 0]
+        py = drawn[used, 1]
+        used += 1
+        tries += 1
+        cx = np.int64(math.floor(px * inv_h))
+        cy = np.int64(math.floor(py * inv_h))
+        free = True
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                k = head[_spawn_bucket(cx + ox, cy + oy, mask)]
+                while k >= 0 and free:
+                    if cells[k, 0] == cx + ox and cells[k, 1] == cy + oy:
+                        ex = pos[k, 0] - px
+                        ey = pos[k, 1] - py
+                        if ex * ex + ey * ey <= min_d2:
+                            free = False
+                    k = chain[k]
+        if free:
+            pos[placed, 0] = px
+            pos[placed, 1] = py
+            b = _spawn_bucket(cx, cy, mask)
+            chain[placed] = head[b]
+            head[b] = placed
+            cells[placed, 0] = cx
+            cells[placed, 1] = cy
+            placed += 1
+            tries = 0
+        elif tries >= max_tries:
+            return placed, used, tries, True
+    return placed, used, tries, False
 
 
 @njit(cache=True, fastmath=False, **NOALIAS)

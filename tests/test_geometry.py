@@ -143,6 +143,42 @@ def test_circliness_window_is_the_last_ticks():
     assert Circliness(CirclinessConfig(window=10)).reduce(s)[0] == 0.5
 
 
+def _spawn_one_by_one(seed, n, side, radius, max_tries):
+    """The spawn as specified, draw by draw: each position tested against every earlier agent."""
+    rng = np.random.default_rng(seed)
+    pos = np.empty((n, 2))
+    for i in range(n):
+        for _ in range(max_tries):
+            p = rng.uniform(-side / 2, side / 2, size=2)
+            if i == 0 or np.min(np.sum((pos[:i] - p) ** 2, axis=1)) > (2.0 * radius) ** 2:
+                pos[i] = p
+                break
+        else:
+            return None
+    return pos, rng.uniform(0.0, 2.0 * math.pi, size=n)
+
+
+@pytest.mark.parametrize("n,side,radius,max_tries,refusals", [
+    (10, 1.2, R, 10000, "none"), (100, 2.4, R, 10000, "none"), (400, 12.0, R, 10000, "none"), (200, 1.5, 0.0, 10, "none"),
+    (18, 1.0, R, 10, "some"), (300, 2.0, R, 10000, "all"), (60, 0.8, 0.06, 10000, "all")])
+def test_spawn_equals_the_draw_by_draw_definition(n, side, radius, max_tries, refusals):
+    """The compiled placement (cell lists, draws read ahead in blocks) gives the positions and
+    headings of drawing and testing one by one, bit for bit, including dense squares where many
+    draws are refused, and refuses where the definition runs out of tries."""
+    refused = 0
+    for seed in range(12):
+        want = _spawn_one_by_one(seed, n, side, radius, max_tries)
+        if want is None:
+            refused += 1
+            with pytest.raises(world.ConfigError, match="world.arena_size"):
+                world.spawn_square(seed, n, side, radius, max_tries)
+            continue
+        pos, heading = world.spawn_square(seed, n, side, radius, max_tries)
+        np.testing.assert_array_equal(pos, want[0])
+        np.testing.assert_array_equal(heading, want[1])
+    assert {"none": refused == 0, "some": 0 < refused < 12, "all": refused == 12}[refusals]
+
+
 def test_spawn_is_seeded_and_overlap_free():
     w = world.PlaneWorld(world.WorldConfig())
     pos, th = w.spawn([3, 3, 4])
