@@ -159,7 +159,8 @@ def _spawn_one_by_one(seed, n, side, radius, max_tries):
 
 
 @pytest.mark.parametrize("n,side,radius,max_tries,refusals", [
-    (10, 1.2, R, 10000, "none"), (100, 2.4, R, 10000, "none"), (400, 12.0, R, 10000, "none"), (200, 1.5, 0.0, 10, "none"),
+    (10, 1.2, R, 10000, "none"), (100, 2.4, R, 10000, "none"), (400, 12.0, R, 10000, "none"),
+    (200, 1.5, 0.0, 10, "none"),
     (18, 1.0, R, 10, "some"), (300, 2.0, R, 10000, "all"), (60, 0.8, 0.06, 10000, "all")])
 def test_spawn_equals_the_draw_by_draw_definition(n, side, radius, max_tries, refusals):
     """The compiled placement (cell lists, draws read ahead in blocks) gives the positions and
