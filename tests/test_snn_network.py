@@ -84,6 +84,27 @@ def test_params_from_dict_to_dict():
     assert CaspianParams.from_dict(p.to_dict()) == p
 
 
+@pytest.mark.parametrize("change, message", [
+    ({"Max_Leak": 5}, "Max_Leak 5 above 4"),  # tau = 2**leak beyond the 16-entry leak table
+    ({"Min_Leak": -2}, "Min_Leak -2 below -1"),
+    ({"Min_Synapse_Delay": -3}, "Min_Synapse_Delay -3 below 0"),  # an event before it is sent
+    ({"Min_Axon_Delay": -1}, "Min_Axon_Delay -1 below 0"),
+    ({"Min_Weight": 10, "Max_Weight": 5}, "Min_Weight 10 > Max_Weight 5"),
+])
+def test_params_the_processor_cannot_simulate_are_refused(change, message, tmp_path):
+    """A network file whose processor ranges leave what Caspian simulates is refused in one line
+    naming the key (a leak of 5 or a negative delay used to run, with undefined results)."""
+    with pytest.raises(ValueError, match=message):
+        CaspianParams.from_dict(change)
+    d = json.loads((DATA / "networks" / "authors_mill_7node.json").read_text())
+    d["Associated_Data"]["processor"].update(change)
+    path = tmp_path / "net.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(NetworkFormatError, match=f"net.json: Associated_Data.processor: .*{message}"):
+        Network.load(path)
+    CaspianParams.from_dict({"Min_Leak": -1, "Max_Leak": 4, "Min_Synapse_Delay": 0})  # the bounds themselves
+
+
 # ---------------------------------------------------------------- mutating helpers
 def test_ids_are_never_reused():
     net = Network.template(2, 4)

@@ -80,6 +80,21 @@ class CaspianParams:
     min_weight: int = -127
     max_weight: int = 127
 
+    def __post_init__(self) -> None:
+        # what the processor simulates: tau = 2**leak from the 16-entry leak table (leak -1: none),
+        # and events that arrive after they are sent
+        bounds = {"leak": (-1, 4), "axon_delay": (0, None), "synapse_delay": (0, None)}
+        for name in ("threshold", "leak", "axon_delay", "synapse_delay", "weight"):
+            lo, hi = getattr(self, f"min_{name}"), getattr(self, f"max_{name}")
+            key_lo, key_hi = _PARAM_JSON[f"min_{name}"], _PARAM_JSON[f"max_{name}"]
+            if lo > hi:
+                raise ValueError(f"processor parameters {key_lo} {lo} > {key_hi} {hi}")
+            floor, ceiling = bounds.get(name, (None, None))
+            if floor is not None and lo < floor:
+                raise ValueError(f"processor parameter {key_lo} {lo} below {floor}, the least Caspian supports")
+            if ceiling is not None and hi > ceiling:
+                raise ValueError(f"processor parameter {key_hi} {hi} above {ceiling}, the most Caspian supports")
+
     @classmethod
     def from_dict(cls, d: dict) -> "CaspianParams":
         """Build from TENNlab names (``Max_Threshold`` ...); missing keys take the paper's values."""
