@@ -1,13 +1,13 @@
 """Episode throughput of swarmlab's compiled simulator (symbolic controller).
 
-    python bench/bench_episode.py [--episodes 400] [--peer /path/to/python-with-swarmsim]
+    python bench/bench_episode.py [--episodes 400] [--peer /path/to/python-with-swarmsim] [--ratio-rounds 3]
 
 Reports milliseconds per 1000-tick episode for N = 10 on one core (CPU time of the process, the
 minimum of repeats, as for the peer) and on all cores (wall time),
 how the cost grows with N = 10, 100, 1000 (spawn square scaled to keep the density of
 the paper's setting), and the full paper CMA-ES run's wall time. With --peer, the
 paper's simulator (RobotSwarmSimulator, bench/peer_swarmsim.py) is timed in the same
-run for the ratio. Every measurement runs real episodes after a warm-up compile.
+run for the ratio, in rounds that alternate it with swarmlab's N = 10 episode (the minimum of each). Every measurement runs real episodes after a warm-up compile.
 """
 from __future__ import annotations
 
@@ -80,6 +80,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=400)
     ap.add_argument("--peer", default=os.environ.get("SWARMSIM_PYTHON"), help="python with swarmsim installed")
     ap.add_argument("--no-cmaes", action="store_true")
+    ap.add_argument("--ratio-rounds", type=int, default=3, help="alternating peer / swarmlab rounds for the ratio")
     args = ap.parse_args()
     cores = numba.config.NUMBA_NUM_THREADS
     print(f"numba {numba.__version__}, {cores} cores")
@@ -98,10 +99,21 @@ def main() -> None:
         print(f"  N={n:5d}: {ms:10.2f} ms/episode  (x{ms / base:8.1f} vs N=10; {1e6 * ms / (n * 1000):.1f} ns per agent-tick)")
 
     if args.peer:
-        p = peer(args.peer)
-        if p:
-            print(f"RobotSwarmSimulator {p.get('swarmsim_version', '?')}: {p['ms_per_episode']:.1f} ms/episode "
-                  f"-> swarmlab is x{p['ms_per_episode'] / one:.0f} faster per core")
+        # rounds alternate the peer and swarmlab on one core, the ratio from the minimum of each:
+        # a machine whose speed drifts between two measurements minutes apart then slows both alike
+        ours, theirs, version = [one], [], "?"
+        for k in range(args.ratio_rounds):
+            p = peer(args.peer)
+            if not p:
+                break
+            version = p.get("swarmsim_version", "?")
+            theirs.append(p["ms_per_episode"])
+            ours.append(ms_per_episode(ep10, args.episodes, 1))
+            print(f"  round {k + 1}: RobotSwarmSimulator {theirs[-1]:.1f} ms/episode, swarmlab {ours[-1]:.3f}")
+        if theirs:
+            print(f"RobotSwarmSimulator {version}: {min(theirs):.1f} ms/episode, swarmlab {min(ours):.3f} "
+                  f"-> swarmlab is x{min(theirs) / min(ours):.0f} faster per core "
+                  f"(minimum of {len(theirs)} alternating rounds each)")
     if not args.no_cmaes:
         r = full_cmaes_run()
         print(f"full paper CMA-ES run (P=100, <=300 epochs, {cores} cores): {r}")
