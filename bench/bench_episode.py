@@ -7,7 +7,8 @@ minimum of repeats, as for the peer) and on all cores (wall time),
 how the cost grows with N = 10, 100, 1000 (spawn square scaled to keep the density of
 the paper's setting), and the full paper CMA-ES run's wall time. With --peer, the
 paper's simulator (RobotSwarmSimulator, bench/peer_swarmsim.py) is timed in the same
-run for the ratio, in rounds that alternate it with swarmlab's N = 10 episode (the minimum of each). Every measurement runs real episodes after a warm-up compile.
+run for the ratio, in rounds that alternate it with swarmlab's N = 10 episode (the minimum of
+each). Every measurement runs real episodes after a warm-up compile.
 """
 from __future__ import annotations
 
@@ -101,7 +102,7 @@ def main() -> None:
     if args.peer:
         # rounds alternate the peer and swarmlab on one core, the ratio from the minimum of each:
         # a machine whose speed drifts between two measurements minutes apart then slows both alike
-        ours, theirs, version = [one], [], "?"
+        ours, theirs, version = [], [], "?"
         for k in range(args.ratio_rounds):
             p = peer(args.peer)
             if not p:
