@@ -1,4 +1,5 @@
-"""Borrowed views for the episode kernel's tick loop, and the noalias mark of its kernels.
+"""Borrowed views for the episode kernel's tick loop, the noalias mark of its kernels, and their
+vector width.
 
 numba reference-counts every array a compiled function receives: an atomic increment on entry and a
 decrement on exit of each call, unless its optimiser can prove them redundant, which it cannot
@@ -18,6 +19,12 @@ written array overlaps another argument, and keeps reloading arrays after every 
 functions marked with it (the episode's physics, the built-in controllers' `act`, the lockstep
 processor) never get an array they write that shares memory with another argument, and return
 none they were given; the results are the same either way.
+
+`wide_vectors()`, called at the top of a compiled function, lets LLVM vectorise that function's
+loops with 512-bit registers where the CPU has AVX-512. LLVM prefers 256 bits on Intel cores (a
+wide loop used to slow the clock); the lockstep processor's lane loops ran 14-20 % faster at 512
+(8 int64 lanes a register), while the episode's physics ran about 5 % slower, so only the functions
+that call it get it. A CPU without AVX-512 vectorises as wide as it can; results are identical.
 """
 from __future__ import annotations
 
@@ -82,3 +89,13 @@ def _noalias() -> dict:
 
 
 NOALIAS = _noalias()
+
+
+@intrinsic
+def wide_vectors(typingctx):
+    """Mark the calling function "prefer-vector-width"="512" (LLVM's own attribute; see above)."""
+    def codegen(context, builder, signature, args):
+        # llvmlite's attribute set knows only flag attributes; the key="value" form is added as it is printed
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        return context.get_dummy_value()
+    return types.none(), codegen

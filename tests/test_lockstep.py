@@ -275,3 +275,21 @@ def test_float_leak_product_is_the_integer_one_below_the_ring_bound():
                            2**43 - 1 - np.arange(1000), 2**39 + 2**15 + np.arange(-500, 500)]).astype(np.int64)
     for lut, f in zip(LEAK_LUT17, LEAK_F17):
         np.testing.assert_array_equal((mags.astype(np.float64) * f).astype(np.int64), (mags * lut) >> 10)
+
+
+def test_lane_loops_are_compiled_512_bits_wide():
+    """The lockstep cycle kernel carries LLVM's 512-bit vector width (swarmlab.borrow.wide_vectors),
+    and on a CPU with AVX-512 its loops use the 512-bit registers (LLVM's default there is 256)."""
+    import llvmlite.binding as llvm
+
+    from swarmlab.snn import lockstep
+
+    # a fresh, uncached compile: numba does not keep the assembly of a cache-loaded function
+    opts = {k: v for k, v in lockstep.lockstep_cycles.targetoptions.items() if k != "nopython"}
+    fn = nb.njit(**{**opts, "cache": False})(lockstep.lockstep_cycles.py_func)
+    net = compile_networks([Network.template(2, 4)])
+    fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((16, 4), np.int64))
+    (sig,) = fn.signatures
+    assert '"prefer-vector-width"="512"' in fn.inspect_llvm(sig)
+    if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):
+        assert "zmm" in fn.inspect_asm(sig)

@@ -49,7 +49,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from swarmlab.borrow import NOALIAS
+from swarmlab.borrow import NOALIAS, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
@@ -142,6 +142,7 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
     reading[a] (a reading outside 0 .. len(ks) - 1 gets none here).  Each spike of a row is added
     to the lanes of the agents with that reading in one branch-free loop; the rows of readings
     no agent has are neither checked nor scheduled."""
+    wide_vectors()
     n_in = net.n_inputs[c]
     mask = st.ring.shape[0] - 1
     now = st.now[0]
@@ -197,6 +198,7 @@ def _shift_leak(q, gap, x86_wrap):
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o
     (one row per agent, at most one per lane)."""
+    wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.borrow)
     n_lanes = st.charge.shape[1]
     n_agents = counts.shape[0]
     if n_agents > n_lanes:
