@@ -111,7 +111,7 @@ def _encoder_spikes(rng, n_ticks, n_agents, n_spikes=10):
 
 
 @pytest.mark.parametrize("leak", [True, False])
-@pytest.mark.parametrize("n_agents", [1, 3, 10, 17])
+@pytest.mark.parametrize("n_agents", [1, 3, 10, 17, 75, 80])  # 80: FIXED_LANES' own loop; 75: 80 lanes, the general one
 def test_random_networks_match_per_agent_processor(leak, n_agents):
     rng = np.random.default_rng(100 + n_agents + 7 * leak)
     total = 0
@@ -259,7 +259,7 @@ def test_kernels_are_compiled_without_overlap_checks():
     from swarmlab.snn import lockstep
 
     assert NOALIAS == {"noalias": True}
-    for fn in (lockstep.lockstep_cycles, lockstep.lockstep_table_spikes, world.resolve_collisions,
+    for fn in (lockstep._cycles_any, lockstep._cycles_fixed, lockstep.lockstep_table_spikes, world.resolve_collisions,
                world.resolve_collisions_grid, world._near_pairs, world._scan_pairs, world._sort_pairs, grid.build,
                sensors._sense_pairs, sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__
@@ -285,10 +285,10 @@ def test_lane_loops_are_compiled_512_bits_wide():
     from swarmlab.snn import lockstep
 
     # a fresh, uncached compile: numba does not keep the assembly of a cache-loaded function
-    opts = {k: v for k, v in lockstep.lockstep_cycles.targetoptions.items() if k != "nopython"}
-    fn = nb.njit(**{**opts, "cache": False})(lockstep.lockstep_cycles.py_func)
+    opts = {k: v for k, v in lockstep._cycles_any.targetoptions.items() if k != "nopython"}
+    fn = nb.njit(**{**opts, "cache": False})(lockstep._cycles_any.py_func)
     net = compile_networks([Network.template(2, 4)])
-    fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((16, 4), np.int64))
+    fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((16, 4), np.int64), False)
     (sig,) = fn.signatures
     assert '"prefer-vector-width"="512"' in fn.inspect_llvm(sig)
     if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):

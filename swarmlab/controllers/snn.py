@@ -28,7 +28,7 @@ from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
-from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spikes, lockstep_table_spikes, new_lockstep
+from swarmlab.snn.lockstep import FIXED_LANES, lockstep_cycles, lockstep_spikes, lockstep_table_spikes, new_lockstep
 from swarmlab.snn.processor import NetArrays, compile_networks
 
 
@@ -47,7 +47,7 @@ class SNNController(Controller):
     kernel_module = "swarmlab.controllers.snn"
     genome_kind = "network"
     uses_codec = True
-    lanes = 80  # agents advanced together: 8 episodes of 10, ~2x cheaper per agent-tick than 10 alone
+    lanes = FIXED_LANES  # agents advanced together: 8 episodes of 10, ~2x cheaper per agent-tick than 10 alone
 
     def __init__(self, cfg: SNNConfig, dynamics=None, sensor=None, encoder=None, decoder=None, **_):
         if encoder is None or decoder is None:

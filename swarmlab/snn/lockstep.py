@@ -39,7 +39,8 @@ share memory with another argument: the last two are marked noalias, see ``swarm
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
 one encoding per reading value),
-``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]).
+``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]; a state of
+``FIXED_LANES`` lanes with as many count rows runs a loop compiled for that lane count).
 """
 from __future__ import annotations
 
@@ -194,78 +195,100 @@ def _shift_leak(q, gap, x86_wrap):
     return mag if q >= 0 else -mag
 
 
-@nb.njit(cache=True, error_model="numpy", **NOALIAS)
+def _cycles_kernel(fixed_lanes):
+    """lockstep_cycles' loop, compiled for states of `fixed_lanes` lanes and counts of as many rows
+    (a compile-time trip count: LLVM drops the loops' remainder dispatch and unrolls them), or for
+    any lane and row count with fixed_lanes = 0."""
+
+    @nb.njit(cache=True, error_model="numpy", **NOALIAS)
+    def cycles(net, c, st, n_cycles, counts, x86_wrap):
+        wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.borrow)
+        n_lanes = fixed_lanes if fixed_lanes else st.charge.shape[1]
+        n_agents = fixed_lanes if fixed_lanes else counts.shape[0]
+        counts[:, :] = 0
+        mask = np.uint64(st.ring.shape[0] - 1)
+        n_words = st.queued_any.shape[0]
+        charge = st.charge
+        last = st.last_event
+        queued = st.queued
+        ring = st.ring
+        t = st.now[0]
+        for _ in range(n_cycles):
+            # 1. Fire phase: the neurons queued after the previous cycle fire (see run_cycles).
+            for wd in range(n_words):
+                bits = st.queued_any[wd]
+                st.queued_any[wd] = 0
+                while bits != 0:
+                    m = np.uint64(wd * 64) + np.uint64(trailing_zeros(bits))
+                    bits &= bits - np.uint64(1)
+                    o = net.out_index[c, m]
+                    if o >= 0:
+                        for a in range(n_agents):
+                            counts[a, o] -= queued[m, a]
+                    base = np.uint64(t + net.axon_delay[c, m])
+                    for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
+                        slot = (base + np.uint64(net.edge_delay[c, e])) & mask
+                        dst = np.uint64(net.edge_dst[c, e])
+                        we = EVENT + net.edge_weight[c, e]
+                        for a in range(n_lanes):
+                            ring[slot, dst, a] += queued[m, a] & we
+                        _mark(st.ring_any[slot], dst)
+                    for a in range(n_lanes):
+                        charge[m, a] &= ~queued[m, a]
+                        queued[m, a] = 0
+            # 2. + 3. Input and synapse phases.
+            slot = np.uint64(t) & mask
+            for wd in range(n_words):
+                bits = st.ring_any[slot, wd]
+                st.ring_any[slot, wd] = 0
+                any_q = np.uint64(0)
+                while bits != 0:
+                    j = np.uint64(trailing_zeros(bits))
+                    bits &= bits - np.uint64(1)
+                    m = np.uint64(wd * 64) + j
+                    lk = net.leak[c, m]
+                    thr = net.threshold[c, m]
+                    q_any = np.int64(0)
+                    tau = np.int64(1) << max(lk, 0)
+                    step = np.int64(4) - max(lk, 0)
+                    for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
+                        v = ring[slot, m, a]
+                        ring[slot, m, a] = 0
+                        n_ev = (v + _HALF_EVENT) >> 40
+                        q = charge[m, a]
+                        if lk > 0:
+                            q = _lump_leak(q, t - last[m, a], lk, tau, step, x86_wrap)
+                        elif lk == 0:  # tau = 1: every gap is a multiple of tau, no table factor
+                            q = _shift_leak(q, t - last[m, a], x86_wrap)
+                        q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
+                        has = n_ev != 0
+                        charge[m, a] = q if has else charge[m, a]
+                        last[m, a] = t if has else last[m, a]
+                        f = -(np.int64(has) & np.int64(q > thr))
+                        queued[m, a] = f
+                        q_any |= f
+                    any_q |= np.uint64(q_any != 0) << j
+                st.queued_any[wd] = any_q
+            t += 1
+        st.now[0] = t
+
+    return cycles
+
+
+# 8 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
+# episodes run in, with its own compiled loop; every other count runs the general one
+FIXED_LANES = 80
+_cycles_fixed = _cycles_kernel(FIXED_LANES)
+_cycles_any = _cycles_kernel(0)
+
+
+@nb.njit(cache=True, inline="always")  # into the caller: one call (and its reference counts) per run
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o
     (one row per agent, at most one per lane)."""
-    wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.borrow)
-    n_lanes = st.charge.shape[1]
-    n_agents = counts.shape[0]
-    if n_agents > n_lanes:
+    if counts.shape[0] > st.charge.shape[1]:
         raise IndexError("lockstep_cycles: counts has more rows than the state has lanes")
-    counts[:, :] = 0
-    mask = np.uint64(st.ring.shape[0] - 1)
-    n_words = st.queued_any.shape[0]
-    charge = st.charge
-    last = st.last_event
-    queued = st.queued
-    ring = st.ring
-    t = st.now[0]
-    for _ in range(n_cycles):
-        # 1. Fire phase: the neurons queued after the previous cycle fire (see run_cycles).
-        for wd in range(n_words):
-            bits = st.queued_any[wd]
-            st.queued_any[wd] = 0
-            while bits != 0:
-                m = np.uint64(wd * 64) + np.uint64(trailing_zeros(bits))
-                bits &= bits - np.uint64(1)
-                o = net.out_index[c, m]
-                if o >= 0:
-                    for a in range(n_agents):
-                        counts[a, o] -= queued[m, a]
-                base = np.uint64(t + net.axon_delay[c, m])
-                for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
-                    slot = (base + np.uint64(net.edge_delay[c, e])) & mask
-                    dst = np.uint64(net.edge_dst[c, e])
-                    we = EVENT + net.edge_weight[c, e]
-                    for a in range(n_lanes):
-                        ring[slot, dst, a] += queued[m, a] & we
-                    _mark(st.ring_any[slot], dst)
-                for a in range(n_lanes):
-                    charge[m, a] &= ~queued[m, a]
-                    queued[m, a] = 0
-        # 2. + 3. Input and synapse phases.
-        slot = np.uint64(t) & mask
-        for wd in range(n_words):
-            bits = st.ring_any[slot, wd]
-            st.ring_any[slot, wd] = 0
-            any_q = np.uint64(0)
-            while bits != 0:
-                j = np.uint64(trailing_zeros(bits))
-                bits &= bits - np.uint64(1)
-                m = np.uint64(wd * 64) + j
-                lk = net.leak[c, m]
-                thr = net.threshold[c, m]
-                q_any = np.int64(0)
-                tau = np.int64(1) << max(lk, 0)
-                step = np.int64(4) - max(lk, 0)
-                for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
-                    v = ring[slot, m, a]
-                    ring[slot, m, a] = 0
-                    n_ev = (v + _HALF_EVENT) >> 40
-                    q = charge[m, a]
-                    if lk > 0:
-                        q = _lump_leak(q, t - last[m, a], lk, tau, step, x86_wrap)
-                    elif lk == 0:  # tau = 1: every gap is a multiple of tau, no table factor
-                        q = _shift_leak(q, t - last[m, a], x86_wrap)
-                    q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
-                    has = n_ev != 0
-                    charge[m, a] = q if has else charge[m, a]
-                    last[m, a] = t if has else last[m, a]
-                    f = -(np.int64(has) & np.int64(q > thr))
-                    queued[m, a] = f
-                    q_any |= f
-                any_q |= np.uint64(q_any != 0) << j
-            st.queued_any[wd] = any_q
-        t += 1
-    st.now[0] = t
+    if st.charge.shape[1] == FIXED_LANES and counts.shape[0] == FIXED_LANES:
+        _cycles_fixed(net, c, st, n_cycles, counts, x86_wrap)
+    else:
+        _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
