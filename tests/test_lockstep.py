@@ -140,6 +140,22 @@ def test_arbitrary_spikes_x86_wrap_and_wide_networks():
     assert total > 0
 
 
+@pytest.mark.parametrize("longest", [254, 255])  # 255: the processor range's longest synapse delay
+def test_delays_as_long_as_the_ring(longest):
+    """Synapse delays up to the ring's length - 1 (255 with the 256 slots the encoder offsets
+    need): an event never lands in the slot being read, between neurons read in the same cycle."""
+    rng = np.random.default_rng(longest)
+    total = 0
+    for trial in range(6):
+        net = random_network(rng, 4, leak=trial % 2 == 0, axon=False)
+        ids = sorted(net.nodes)
+        for a, b in zip(ids, ids[1:]):  # each neuron to the next at the longest delay (and the inputs, 0 -> 1)
+            net.edges.pop((a, b), None)
+            net.add_edge(a, b, int(rng.integers(20, 120)), longest)
+        total += _compare([net], 0, 10, _encoder_spikes(rng, 80, 10))
+    assert total > 0
+
+
 def test_network_of_a_padded_batch():
     """Network c of a batch padded for a larger one runs on its own sizes."""
     rng = np.random.default_rng(3)
