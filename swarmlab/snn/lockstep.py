@@ -34,7 +34,8 @@ idx   field           dtype / shape       meaning
 ====  ==============  ==================  ==================================================
 
 njit entry points (no allocation in the last two; safe inside ``prange``; no array they write may
-share memory with another argument: the last two are marked noalias, see ``swarmlab.borrow``):
+share memory with another argument: the last two are marked noalias, ``lockstep_cycles`` in the
+loops it dispatches to, see ``swarmlab.borrow``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
