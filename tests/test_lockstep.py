@@ -134,7 +134,7 @@ def test_arbitrary_spikes_x86_wrap_and_wide_networks():
         fire[n_ticks // 3 : n_ticks // 2] = False  # an idle stretch: long leak gaps
         spikes[..., 0] = np.where(fire, rng.integers(0, 2, fire.shape), -1)
         spikes[..., 1] = rng.integers(0, 256, fire.shape)
-        spikes[..., 2] = rng.choice([0, -300, 255, 40000, -40000, 17], size=fire.shape)
+        spikes[..., 2] = rng.choice([0, -300, 255, 32768, -32768, 17], size=fire.shape)
         for x86 in (False, True):
             total += _compare([net], 0, n_agents, spikes, pre=int(rng.integers(0, 6)), window=10, x86=x86)
     assert total > 0
@@ -281,16 +281,65 @@ def test_kernels_are_compiled_without_overlap_checks():
         assert fn.targetoptions.get("noalias") is True, fn.__name__
 
 
-def test_float_leak_product_is_the_integer_one_below_the_ring_bound():
-    """(mag * factor) >> 10 taken in float64 equals the integer product for every leak factor and
-    any charge magnitude below 2**43 (the ring encoding keeps charges below 2**39 + 2**15)."""
-    from swarmlab.snn.lockstep import LEAK_F17, LEAK_LUT17
+def test_leak_gain_is_caspians_lump_leak():
+    """trunc(q * LEAK_GAIN[...]), the lockstep's leak, equals the per-agent processor's integer
+    leak for every tau, gaps up to past full leak (and the mod-32 shift of x86_wrap), and int32
+    charges of either sign up to the ring's bound (2**20)."""
+    from swarmlab.snn.lockstep import GAIN_ROW, _gain_leak
+    from swarmlab.snn.processor import _leak
+
+    @nb.njit
+    def both(qs, gaps, lk, x86):
+        row, cap = np.int32(lk * GAIN_ROW), np.int32(32 << lk)
+        out = np.zeros((2, qs.shape[0], gaps.shape[0]), np.int64)
+        for i in range(qs.shape[0]):
+            for j in range(gaps.shape[0]):
+                out[0, i, j] = _gain_leak(np.int32(qs[i]), np.int32(gaps[j]), row, cap, x86)
+                out[1, i, j] = _leak(qs[i], gaps[j], lk, x86)
+        return out
 
     rng = np.random.default_rng(2)
-    mags = np.concatenate([np.arange(0, 70_000), rng.integers(0, 2**43, 200_000),
-                           2**43 - 1 - np.arange(1000), 2**39 + 2**15 + np.arange(-500, 500)]).astype(np.int64)
-    for lut, f in zip(LEAK_LUT17, LEAK_F17):
-        np.testing.assert_array_equal((mags.astype(np.float64) * f).astype(np.int64), (mags * lut) >> 10)
+    mags = np.concatenate([np.arange(0, 3000), rng.integers(0, 2**20, 3000), 2**20 - np.arange(100)]).astype(np.int64)
+    qs = np.concatenate([mags, -mags])
+    for lk in range(5):
+        gaps = np.concatenate([np.arange(0, 32 * (1 << lk) + 70), [10**6, 10**6 + 1, 2**31 - 1]]).astype(np.int64)
+        for x86 in (False, True):
+            ours, caspian = both(qs, gaps, lk, x86)
+            np.testing.assert_array_equal(ours, caspian, err_msg=f"leak {lk}, x86_wrap {x86}")
+
+
+def test_what_the_int32_ring_cannot_hold_is_refused():
+    """Networks, spikes and runs beyond the int32 encoding's bounds raise instead of wrapping."""
+    from swarmlab.assembly import episode_for
+    from swarmlab.errors import ConfigError
+    from swarmlab.snn import lockstep
+
+    heavy = Network.template(2, 4, CaspianParams(max_weight=10**6))
+    heavy.add_edge(heavy.inputs[0], heavy.outputs[0], 10**6, 1)
+    with pytest.raises(ConfigError, match="network 0 of the batch"):
+        episode_for(["controller=snn"]).controller.kernel_params([heavy])
+    with pytest.raises(ValueError, match="MAX_IN_WEIGHT"):
+        new_lockstep(compile_networks([heavy]), 0, 3)
+
+    net = compile_networks([Network.template(2, 4)])
+    st = new_lockstep(net, 0, 3)
+    with pytest.raises(ValueError, match="MAX_SPIKE_CHARGE"):
+        lockstep.lockstep_spike(net, 0, st, 0, 0, 0, lockstep.MAX_SPIKE_CHARGE + 1)
+    lockstep.lockstep_spike(net, 0, st, 0, 0, 0, lockstep.MAX_SPIKE_CHARGE)  # the bound itself is fine
+    with pytest.raises(OverflowError, match="MAX_SLOT_SPIKES"):
+        for _ in range(lockstep.MAX_SLOT_SPIKES // lockstep.MAX_SPIKE_CHARGE + 1):
+            lockstep.lockstep_spike(net, 0, st, 1, 0, 0, lockstep.MAX_SPIKE_CHARGE)
+    counts = np.zeros((3, 4), np.int64)
+
+    @nb.njit
+    def run(net, st, n, counts):
+        lockstep.lockstep_cycles(net, 0, st, n, counts)
+
+    st = new_lockstep(net, 0, 3)
+    st.now[0] = lockstep.MAX_CYCLES - 5
+    run(net, st, 5, counts)
+    with pytest.raises(OverflowError, match="MAX_CYCLES"):
+        run(net, st, 1, counts)
 
 
 def test_lane_loops_are_compiled_512_bits_wide():

@@ -9,10 +9,16 @@ OR-ed over the agents, list the neurons that have an event (or fire) for *some* 
 only those are visited.  The arithmetic is exactly ``run_cycles``'s, agent by agent (tested
 against it on random networks and against the golden Caspian traces).
 
-Ring entries carry the event count and the summed weight in one integer:
-``sum(EVENT + w)`` with ``EVENT = 2**40``.  A nonzero entry means "has an event" (a weight-0
+The lanes are int32, 16 to a 512-bit vector (int64 lanes ran the 52-node network's episode
+~1.3x slower).  Ring entries carry the event count and the summed weight in one int32:
+``sum(EVENT + w)`` with ``EVENT = 2**20``.  A nonzero entry means "has an event" (a weight-0
 event still refreshes, i.e. leaks, its neuron), and the weight sum is the entry minus
-``count * EVENT``; weights sum far below ``EVENT / 2``.
+``count * EVENT``, exact while it stays within +-2**19 and the count below 2048.  That holds by
+what is checked where events enter: a neuron's incoming |weights| sum to at most MAX_IN_WEIGHT
+over at most MAX_IN_DEGREE synapses (each sends at most one event into a slot; new_lockstep),
+an input spike's |charge| is at most MAX_SPIKE_CHARGE, and the spikes added into one entry keep
+its weight sum within MAX_SLOT_SPIKES (checked after each add).  Charges then stay below 2**20,
+so the leak's products and the threshold test fit int32; a run ends before cycle MAX_CYCLES.
 
 The lane axis A is the agent count rounded up to a multiple of ``LANE_BLOCK``: the loops over
 the lanes then run whole vector iterations, with no scalar remainder (10 agents alone ran one
@@ -22,11 +28,11 @@ never have an event, never fire and cost only their share of the vector work.
 ====  ==============  ==================  ==================================================
 idx   field           dtype / shape       meaning
 ====  ==============  ==================  ==================================================
-0     charge          int64[M, A]         stored (not yet leaked) charge (A: lanes, see above)
-1     last_event      int64[M, A]         cycle of the last incoming event, -1 = never
-2     ring            int64[R, M, A]      events due at cycle t (slot t & (R-1)), encoded as above
+0     charge          int32[M, A]         stored (not yet leaked) charge (A: lanes, see above)
+1     last_event      int32[M, A]         cycle of the last incoming event, -1 = never
+2     ring            int32[R, M, A]      events due at cycle t (slot t & (R-1)), encoded as above
 3     ring_any        uint64[R, W]        bit m: some agent has an event for neuron m in that slot
-4     queued          int64[M, A]         -1 (all bits set): over threshold after the latest cycle
+4     queued          int32[M, A]         -1 (all bits set): over threshold after the latest cycle
                                           (fires next), else 0; a mask, so the fire phase
                                           selects with AND instead of multiplying
 5     queued_any      uint64[W]           bit m: queued for some agent
@@ -55,13 +61,16 @@ from swarmlab.borrow import NOALIAS, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
-EVENT = np.int64(1 << 40)
-LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's step (16 int64)
-_HALF_EVENT = np.int64(1 << 39)
-# LEAK_LUT with a 17th entry for a gap that is a multiple of tau: (m * 1024) >> 10 == m
-LEAK_LUT17 = np.append(LEAK_LUT, 1024).astype(np.int64)
-# the same factors over 1024, for the float form of (mag * factor) >> 10 in _lump_leak
-LEAK_F17 = LEAK_LUT17 / 1024.0
+EVENT = np.int64(1 << 20)
+I32 = np.int32  # every lane operation is cast back to int32: numba computes on int64, LLVM then narrows
+# What the int32 encoding holds (module docstring): checked where events are scheduled
+MAX_IN_WEIGHT = 1 << 17  # sum of |weight| over a neuron's incoming synapses
+MAX_IN_DEGREE = 511
+MAX_SPIKE_CHARGE = 1 << 15  # |charge| of one input spike
+MAX_SLOT_SPIKES = 1 << 18  # |weight sum| of a slot entry right after an input spike is added
+MAX_CYCLES = (1 << 31) - 1  # cycles are int32 in the lanes (gaps between events stay exact)
+LANE_BLOCK = 16  # lanes per state row: a multiple of the widest vector loop's step (16 int32)
+_HALF_EVENT = np.int64(1 << 19)
 
 
 class Lockstep(NamedTuple):
@@ -74,18 +83,38 @@ class Lockstep(NamedTuple):
     now: np.ndarray
 
 
+def over_bounds(nets) -> list[int]:
+    """The networks of a packed batch whose synapses the int32 ring cannot hold (a neuron with
+    more than MAX_IN_DEGREE incoming synapses or their |weights| summing above MAX_IN_WEIGHT)."""
+    bad = []
+    for c in range(nets.n_nodes.shape[0]):
+        n_edges = int(nets.edge_ptr[c, nets.n_nodes[c]])
+        dst = nets.edge_dst[c, :n_edges]
+        weight = np.bincount(dst, np.abs(nets.edge_weight[c, :n_edges]).astype(np.float64), minlength=1)
+        if n_edges and (weight.max() > MAX_IN_WEIGHT or np.bincount(dst).max() > MAX_IN_DEGREE):
+            bad.append(c)
+    return bad
+
+
 @nb.njit(cache=True)
 def new_lockstep(net, c, n_agents):
     """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c, in
     n_agents rounded up to LANE_BLOCK lanes."""
     M, W, R = state_sizes(net, c)
+    weight = np.zeros(M, np.int64)
+    degree = np.zeros(M, np.int64)
+    for e in range(net.edge_ptr[c, M]):
+        weight[net.edge_dst[c, e]] += abs(net.edge_weight[c, e])
+        degree[net.edge_dst[c, e]] += 1
+    if weight.max() > MAX_IN_WEIGHT or degree.max() > MAX_IN_DEGREE:
+        raise ValueError("lockstep: a neuron's incoming synapses exceed MAX_IN_DEGREE or their |weights| MAX_IN_WEIGHT")
     lanes = (n_agents + LANE_BLOCK - 1) // LANE_BLOCK * LANE_BLOCK
     return Lockstep(
-        np.zeros((M, lanes), np.int64),
-        np.full((M, lanes), -1, np.int64),
-        np.zeros((R, M, lanes), np.int64),
+        np.zeros((M, lanes), np.int32),
+        np.full((M, lanes), -1, np.int32),
+        np.zeros((R, M, lanes), np.int32),
         np.zeros((R, W), np.uint64),
-        np.zeros((M, lanes), np.int64),
+        np.zeros((M, lanes), np.int32),
         np.zeros(W, np.uint64),
         np.zeros(1, np.int64),
     )
@@ -97,29 +126,46 @@ def _mark(bits, m):
 
 
 @nb.njit(cache=True, inline="always")
-def _check_spike(n_inputs, input_index, offset):
+def _check_spike(n_inputs, input_index, offset, charge):
     if input_index < 0 or input_index >= n_inputs:
         raise IndexError("lockstep_spike: input index out of range")
     if offset < 0 or offset > MAX_INPUT_OFFSET:
         raise ValueError("lockstep_spike: offset outside [0, MAX_INPUT_OFFSET]")
+    if abs(charge) > MAX_SPIKE_CHARGE:
+        raise ValueError("lockstep_spike: |charge| above MAX_SPIKE_CHARGE")
 
 
 @nb.njit(cache=True, inline="always")
-def _check_spikes(n_inputs, k, inputs, offsets):
+def _entry_overflows(v):
+    """1 if ring entry v holds more input spikes than the int32 encoding allows (see above)."""
+    n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
+    w = I32(v - I32(n_ev << I32(20)))
+    return I32(I32(abs(w) > I32(MAX_SLOT_SPIKES)) | I32(n_ev > I32(1023)))
+
+
+@nb.njit(cache=True, inline="always")
+def _raise_overflow():
+    raise OverflowError("lockstep: input spikes into one neuron and cycle beyond MAX_SLOT_SPIKES (int32 ring)")
+
+
+@nb.njit(cache=True, inline="always")
+def _check_spikes(n_inputs, k, inputs, offsets, charges):
     """The first k rows of an encoder's output (before any is scheduled)."""
     if k < 0 or k > inputs.shape[0]:
         raise IndexError("encoder: returned more spikes than its max_spikes")
     for s in range(k):
-        _check_spike(n_inputs, inputs[s], offsets[s])
+        _check_spike(n_inputs, inputs[s], offsets[s], charges[s])
 
 
 @nb.njit(cache=True)
 def lockstep_spike(net, c, st, a, input_index, offset, charge):
     """Schedule `charge` into input neuron `input_index` of agent a at cycle now + offset."""
-    _check_spike(net.n_inputs[c], input_index, offset)
+    _check_spike(net.n_inputs[c], input_index, offset, charge)
     slot = np.uint64((st.now[0] + offset) & (st.ring.shape[0] - 1))
     m = np.uint64(net.inputs[c, input_index])
-    st.ring[slot, m, a] += EVENT + charge
+    st.ring[slot, m, a] = I32(st.ring[slot, m, a] + I32(EVENT + charge))
+    if _entry_overflows(st.ring[slot, m, a]):
+        _raise_overflow()
     _mark(st.ring_any[slot], m)
 
 
@@ -127,13 +173,15 @@ def lockstep_spike(net, c, st, a, input_index, offset, charge):
 def lockstep_spikes(net, c, st, a, k, inputs, offsets, charges):
     """lockstep_spike for the first k rows of (inputs, offsets, charges): a whole tick's encoder
     output for agent a, checked first and then scheduled in one loop."""
-    _check_spikes(net.n_inputs[c], k, inputs, offsets)
+    _check_spikes(net.n_inputs[c], k, inputs, offsets, charges)
     mask = st.ring.shape[0] - 1
     now = st.now[0]
     for s in range(k):
         slot = np.uint64((now + offsets[s]) & mask)
         m = np.uint64(net.inputs[c, inputs[s]])
-        st.ring[slot, m, a] += EVENT + charges[s]
+        st.ring[slot, m, a] = I32(st.ring[slot, m, a] + I32(EVENT + charges[s]))
+        if _entry_overflows(st.ring[slot, m, a]):
+            _raise_overflow()
         _mark(st.ring_any[slot], m)
 
 
@@ -156,44 +204,48 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
         if not present:
             continue
         k = ks[h]
-        _check_spikes(n_in, k, inputs[h], offsets[h])
+        _check_spikes(n_in, k, inputs[h], offsets[h], charges[h])
         for s in range(k):
             slot = np.uint64((now + offsets[h, s]) & mask)
             m = np.uint64(net.inputs[c, inputs[h, s]])
-            add = EVENT + charges[h, s]
+            add = I32(EVENT + charges[h, s])
+            over = I32(0)
             for a in range(n):
-                ring[slot, m, a] += add & -np.int64(reading[a] == h)
+                v = I32(ring[slot, m, a] + I32(add & I32(-I32(reading[a] == h))))
+                ring[slot, m, a] = v
+                over = I32(over + _entry_overflows(v))
+            if over:
+                _raise_overflow()
             _mark(st.ring_any[slot], m)
 
 
-@nb.njit(cache=True, inline="always")
-def _halve(mag, s, x86_wrap):
-    """mag >> s (mag >= 0): 0 once s reaches 32, or Caspian C++'s shift mod 32 on x86."""
-    if x86_wrap:
-        return mag >> (s & 31)
-    return (mag >> min(s, 63)) if s < 32 else 0
+def _leak_gains() -> np.ndarray:
+    """LEAK_GAIN[lk * GAIN_ROW + gap] = the factor of Caspian's lump leak over `gap` cycles at
+    tau = 2**lk, as one float: LEAK_LUT's factor for gap mod tau times 2**-(10 + gap // tau), and
+    0 from gap = 32 tau on.  trunc(q * gain) is processor._leak(q, gap) exactly: the integer
+    (|q| * factor) >> 10 >> s is floor(|q| * factor / 2**(10 + s)); q * factor is an integer far
+    below 2**53, and times a power of two it stays exact in float64; truncation keeps the sign."""
+    gains = np.zeros(5 * GAIN_ROW)
+    for lk in range(5):
+        tau = 1 << lk
+        for gap in range(32 * tau):
+            r = gap & (tau - 1)
+            factor = LEAK_LUT[(tau - r) * (16 >> lk)] if r else 1024
+            gains[lk * GAIN_ROW + gap] = factor * 2.0 ** -(10 + (gap >> lk))
+    return gains
+
+
+GAIN_ROW = 32 * 16 + 1  # gaps 0 .. 32 tau (tau <= 16): the last one fully leaked
+LEAK_GAIN = _leak_gains()
 
 
 @nb.njit(cache=True, inline="always")
-def _lump_leak(q, gap, lk, tau, step, x86_wrap):
-    """`swarmlab.snn.processor._leak` in branch-free form (it vectorises): the 17-entry table
-    covers a gap that is a multiple of tau, and a shift of 32 or more gives 0 (or wraps mod 32).
-    step = 4 - lk: the table index (tau - r) * (16 // tau) is 16 - (r << step), a shift where
-    the product would be a slow 64-bit vector multiply.  (mag * factor) >> 10 is taken in float64
-    as mag * (factor / 1024), truncated: exact while mag * factor < 2**53, i.e. |charge| < 2**43,
-    which the ring's encoding (weight sums below 2**39 a slot) already implies; the vector
-    conversions cost less than the 64-bit integer multiply."""
-    mag = q if q >= 0 else -q
-    mag = _halve(np.int64(np.float64(mag) * LEAK_F17[np.int64(16) - ((gap & (tau - 1)) << step)]), gap >> lk, x86_wrap)
-    return mag if q >= 0 else -mag
-
-
-@nb.njit(cache=True, inline="always")
-def _shift_leak(q, gap, x86_wrap):
-    """`_lump_leak` for tau = 1 (leak 0): the charge halves each cycle of the gap, no table
-    gather or multiply (the loop over the agents gets its own copy for these neurons)."""
-    mag = _halve(q if q >= 0 else -q, gap, x86_wrap)
-    return mag if q >= 0 else -mag
+def _gain_leak(q, gap, row, cap, x86_wrap):
+    """`swarmlab.snn.processor._leak` branch-free (it vectorises), from LEAK_GAIN's row for this
+    tau: gaps of 32 tau or more are fully leaked, or with Caspian C++'s shift mod 32 (x86_wrap)
+    leak as gap mod 32 tau does."""
+    g = I32(gap & I32(cap - I32(1))) if x86_wrap else I32(min(gap, cap))
+    return I32(np.float64(q) * LEAK_GAIN[I32(row + g)])
 
 
 def _cycles_kernel(fixed_lanes):
@@ -215,6 +267,7 @@ def _cycles_kernel(fixed_lanes):
         ring = st.ring
         t = st.now[0]
         for _ in range(n_cycles):
+            t32 = I32(t)
             # 1. Fire phase: the neurons queued after the previous cycle fire (see run_cycles).
             for wd in range(n_words):
                 bits = st.queued_any[wd]
@@ -230,12 +283,12 @@ def _cycles_kernel(fixed_lanes):
                     for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
                         slot = (base + np.uint64(net.edge_delay[c, e])) & mask
                         dst = np.uint64(net.edge_dst[c, e])
-                        we = EVENT + net.edge_weight[c, e]
+                        we = I32(EVENT + net.edge_weight[c, e])
                         for a in range(n_lanes):
-                            ring[slot, dst, a] += queued[m, a] & we
+                            ring[slot, dst, a] = I32(ring[slot, dst, a] + I32(queued[m, a] & we))
                         _mark(st.ring_any[slot], dst)
                     for a in range(n_lanes):
-                        charge[m, a] &= ~queued[m, a]
+                        charge[m, a] = I32(charge[m, a] & I32(~queued[m, a]))
                         queued[m, a] = 0
             # 2. + 3. Input and synapse phases.
             slot = np.uint64(t) & mask
@@ -248,26 +301,26 @@ def _cycles_kernel(fixed_lanes):
                     bits &= bits - np.uint64(1)
                     m = np.uint64(wd * 64) + j
                     lk = net.leak[c, m]
-                    thr = net.threshold[c, m]
-                    q_any = np.int64(0)
-                    tau = np.int64(1) << max(lk, 0)
-                    step = np.int64(4) - max(lk, 0)
+                    thr = I32(min(max(net.threshold[c, m], -(1 << 30)), 1 << 30))  # charges stay below 2**20
+                    q_any = I32(0)
+                    row = I32(max(lk, 0) * GAIN_ROW)
+                    cap = I32(32 << max(lk, 0))
                     for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
                         v = ring[slot, m, a]
                         ring[slot, m, a] = 0
-                        n_ev = (v + _HALF_EVENT) >> 40
-                        q = charge[m, a]
-                        if lk > 0:
-                            q = _lump_leak(q, t - last[m, a], lk, tau, step, x86_wrap)
-                        elif lk == 0:  # tau = 1: every gap is a multiple of tau, no table factor
-                            q = _shift_leak(q, t - last[m, a], x86_wrap)
-                        q = min(max(q, INT16_MIN), INT16_MAX) + (v - (n_ev << 40))
-                        has = n_ev != 0
-                        charge[m, a] = q if has else charge[m, a]
-                        last[m, a] = t if has else last[m, a]
-                        f = -(np.int64(has) & np.int64(q > thr))
+                        n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
+                        old = charge[m, a]
+                        q = old
+                        gap = I32(t32 - last[m, a])
+                        if lk >= 0:
+                            q = _gain_leak(q, gap, row, cap, x86_wrap)
+                        q = I32(I32(min(max(q, I32(INT16_MIN)), I32(INT16_MAX))) + I32(v - I32(n_ev << I32(20))))
+                        hm = I32(-I32(n_ev != I32(0)))
+                        charge[m, a] = I32(I32(q & hm) | I32(old & I32(~hm)))
+                        last[m, a] = I32(I32(t32 & hm) | I32(last[m, a] & I32(~hm)))
+                        f = I32(hm & I32(-I32(q > thr)))
                         queued[m, a] = f
-                        q_any |= f
+                        q_any = I32(q_any + f)
                     any_q |= np.uint64(q_any != 0) << j
                 st.queued_any[wd] = any_q
             t += 1
@@ -289,6 +342,8 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
     (one row per agent, at most one per lane)."""
     if counts.shape[0] > st.charge.shape[1]:
         raise IndexError("lockstep_cycles: counts has more rows than the state has lanes")
+    if n_cycles > MAX_CYCLES - st.now[0]:
+        raise OverflowError("lockstep_cycles: a run past cycle MAX_CYCLES (int32 cycles in the lanes)")
     if st.charge.shape[1] == FIXED_LANES and counts.shape[0] == FIXED_LANES:
         _cycles_fixed(net, c, st, n_cycles, counts, x86_wrap)
     else:
