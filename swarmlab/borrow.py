@@ -25,6 +25,10 @@ loops with 512-bit registers where the CPU has AVX-512. LLVM prefers 256 bits on
 wide loop used to slow the clock); the lockstep processor's lane loops ran 12-21 % faster at 512
 (8 int64 lanes a register), while the episode's physics ran about 5 % slower, so only the functions
 that call it get it. A CPU without AVX-512 vectorises as wide as it can; results are identical.
+
+`shl32(x, s)` and `ashr32(x, s)` shift int32 values as int32 instructions (s in 0 .. 31). numba
+computes on int64 whatever its operands, and LLVM cannot narrow a shift back (nor an index it
+widened), so a loop of int32 lanes that shifts fell back to 8 lanes a vector and 64-bit gathers.
 """
 from __future__ import annotations
 
@@ -99,3 +103,19 @@ def wide_vectors(typingctx):
         set.add(builder.function.attributes, '"prefer-vector-width"="512"')
         return context.get_dummy_value()
     return types.none(), codegen
+
+
+def _int32_op(name):
+    def op(typingctx, x, s):
+        if x != types.int32 or s != types.int32:
+            return None  # int32 operands only: numba then reports the types it got
+
+        def codegen(context, builder, signature, args):
+            return getattr(builder, name)(args[0], args[1])
+        return types.int32(types.int32, types.int32), codegen
+    op.__name__ = op.__qualname__ = f"{name}32"
+    return intrinsic(op)
+
+
+shl32 = _int32_op("shl")  # x << s
+ashr32 = _int32_op("ashr")  # x >> s, the sign kept

@@ -1,5 +1,6 @@
 """Borrowed views (swarmlab.borrow): the same memory without a reference count."""
 import numpy as np
+import pytest
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
@@ -118,3 +119,26 @@ def test_borrow_item_gives_a_list_items_arrays_without_reference_counts():
     np.testing.assert_array_equal(out, [1.0 + 1, 5.0 + 2, 9.0 + 3])
     assert not addresses.any()
     assert first == 2.0
+
+
+def test_int32_shifts_are_int32_instructions():
+    """shl32 / ashr32 shift as int32 does (wrapping left, sign-filling right) and take only int32."""
+    import numba as nb
+
+    from swarmlab.borrow import ashr32, shl32
+
+    @nb.njit
+    def shifts(xs, s):
+        out = np.zeros((2, xs.shape[0]), np.int32)
+        for i in range(xs.shape[0]):
+            out[0, i] = shl32(xs[i], s)
+            out[1, i] = ashr32(xs[i], s)
+        return out
+
+    xs = np.array([0, 1, -1, 7, -7, 2**30 + 3, -(2**31), 2**31 - 1], np.int32)
+    for s in range(32):
+        got = shifts(xs, np.int32(s))
+        np.testing.assert_array_equal(got[0], (xs.astype(np.int64) << s).astype(np.int32))
+        np.testing.assert_array_equal(got[1], xs >> s)
+    with pytest.raises(nb.core.errors.TypingError):
+        shifts(xs.astype(np.int64), np.int32(1))

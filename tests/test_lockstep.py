@@ -281,20 +281,21 @@ def test_kernels_are_compiled_without_overlap_checks():
         assert fn.targetoptions.get("noalias") is True, fn.__name__
 
 
-def test_leak_gain_is_caspians_lump_leak():
-    """trunc(q * LEAK_GAIN[...]), the lockstep's leak, equals the per-agent processor's integer
-    leak for every tau, gaps up to past full leak (and the mod-32 shift of x86_wrap), and int32
-    charges of either sign up to the ring's bound (2**20)."""
-    from swarmlab.snn.lockstep import GAIN_ROW, _gain_leak
+def test_int32_leak_is_caspians_lump_leak():
+    """The lockstep's int32 leak equals the per-agent processor's int64 one for every tau, gaps up
+    to past full leak (and the mod-32 shift of x86_wrap), and charges of either sign up to the
+    int32 ring's bound (2**20)."""
+    from swarmlab.snn.lockstep import _int32_leak
     from swarmlab.snn.processor import _leak
 
     @nb.njit
     def both(qs, gaps, lk, x86):
-        row, cap = np.int32(lk * GAIN_ROW), np.int32(32 << lk)
+        lk32 = np.int32(lk)
+        tau_mask, step = np.int32((1 << lk) - 1), np.int32(4 - lk)
         out = np.zeros((2, qs.shape[0], gaps.shape[0]), np.int64)
         for i in range(qs.shape[0]):
             for j in range(gaps.shape[0]):
-                out[0, i, j] = _gain_leak(np.int32(qs[i]), np.int32(gaps[j]), row, cap, x86)
+                out[0, i, j] = _int32_leak(np.int32(qs[i]), np.int32(gaps[j]), lk32, tau_mask, step, x86)
                 out[1, i, j] = _leak(qs[i], gaps[j], lk, x86)
         return out
 

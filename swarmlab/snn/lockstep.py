@@ -57,7 +57,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from swarmlab.borrow import NOALIAS, wide_vectors
+from swarmlab.borrow import NOALIAS, ashr32, shl32, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
@@ -219,33 +219,23 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
             _mark(st.ring_any[slot], m)
 
 
-def _leak_gains() -> np.ndarray:
-    """LEAK_GAIN[lk * GAIN_ROW + gap] = the factor of Caspian's lump leak over `gap` cycles at
-    tau = 2**lk, as one float: LEAK_LUT's factor for gap mod tau times 2**-(10 + gap // tau), and
-    0 from gap = 32 tau on.  trunc(q * gain) is processor._leak(q, gap) exactly: the integer
-    (|q| * factor) >> 10 >> s is floor(|q| * factor / 2**(10 + s)); q * factor is an integer far
-    below 2**53, and times a power of two it stays exact in float64; truncation keeps the sign."""
-    gains = np.zeros(5 * GAIN_ROW)
-    for lk in range(5):
-        tau = 1 << lk
-        for gap in range(32 * tau):
-            r = gap & (tau - 1)
-            factor = LEAK_LUT[(tau - r) * (16 >> lk)] if r else 1024
-            gains[lk * GAIN_ROW + gap] = factor * 2.0 ** -(10 + (gap >> lk))
-    return gains
-
-
-GAIN_ROW = 32 * 16 + 1  # gaps 0 .. 32 tau (tau <= 16): the last one fully leaked
-LEAK_GAIN = _leak_gains()
+# LEAK_LUT's factor for a gap that is r (mod tau) cycles past a multiple of tau, indexed by
+# r * 16 / tau (0 .. 15): 1024 for r = 0 (only the halvings apply), else LEAK_LUT[16 - index]
+LEAK_FACTOR = np.array([1024] + [int(LEAK_LUT[16 - k]) for k in range(1, 16)], np.int32)
 
 
 @nb.njit(cache=True, inline="always")
-def _gain_leak(q, gap, row, cap, x86_wrap):
-    """`swarmlab.snn.processor._leak` branch-free (it vectorises), from LEAK_GAIN's row for this
-    tau: gaps of 32 tau or more are fully leaked, or with Caspian C++'s shift mod 32 (x86_wrap)
-    leak as gap mod 32 tau does."""
-    g = I32(gap & I32(cap - I32(1))) if x86_wrap else I32(min(gap, cap))
-    return I32(np.float64(q) * LEAK_GAIN[I32(row + g)])
+def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
+    """`swarmlab.snn.processor._leak` in int32 lanes, branch-free (it vectorises 16 lanes a
+    register): ((|q| * factor) >> 10) >> s as one shift by 10 + s, which is exact because
+    |q| * factor < 2**31 (charges stay below 2**20, factors at most 1024), and a shift of 31 or
+    more leaves 0 there, as a full leak (s >= 32) or Caspian C++'s shift mod 32 (x86_wrap) does.
+    lk in 0 .. 4, tau_mask = tau - 1, step = 4 - lk (r << step = r * 16 / tau)."""
+    factor = LEAK_FACTOR[shl32(I32(gap & tau_mask), step)]
+    s = I32(max(ashr32(gap, lk), I32(0)))
+    s = I32(s & I32(31)) if x86_wrap else I32(min(s, I32(31)))
+    m = ashr32(I32(I32(abs(q)) * factor), I32(min(I32(s + I32(10)), I32(31))))
+    return m if q >= 0 else I32(-m)
 
 
 def _cycles_kernel(fixed_lanes):
@@ -303,8 +293,9 @@ def _cycles_kernel(fixed_lanes):
                     lk = net.leak[c, m]
                     thr = I32(min(max(net.threshold[c, m], -(1 << 30)), 1 << 30))  # charges stay below 2**20
                     q_any = I32(0)
-                    row = I32(max(lk, 0) * GAIN_ROW)
-                    cap = I32(32 << max(lk, 0))
+                    lk32 = I32(min(max(lk, 0), 4))
+                    tau_mask = I32(I32(I32(1) << lk32) - I32(1))
+                    step = I32(I32(4) - lk32)
                     for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
                         v = ring[slot, m, a]
                         ring[slot, m, a] = 0
@@ -313,7 +304,7 @@ def _cycles_kernel(fixed_lanes):
                         q = old
                         gap = I32(t32 - last[m, a])
                         if lk >= 0:
-                            q = _gain_leak(q, gap, row, cap, x86_wrap)
+                            q = _int32_leak(q, gap, lk32, tau_mask, step, x86_wrap)
                         q = I32(I32(min(max(q, I32(INT16_MIN)), I32(INT16_MAX))) + I32(v - I32(n_ev << I32(20))))
                         hm = I32(-I32(n_ev != I32(0)))
                         charge[m, a] = I32(I32(q & hm) | I32(old & I32(~hm)))
