@@ -59,6 +59,7 @@ def _episode_lockstep(net, c, sensors, pre, run_len, counts):
     """The same episode, every agent's copy of network c advanced together."""
     n_agents, n_ticks = sensors.shape
     state = new_lockstep(net, c, n_agents)
+    counts = np.zeros((counts.shape[1], n_agents), np.int64)  # lockstep counts are [output, agent]
     scratch = np.zeros_like(counts)
     total = 0
     for t in range(n_ticks):
@@ -68,7 +69,7 @@ def _episode_lockstep(net, c, sensors, pre, run_len, counts):
         lockstep_cycles(net, c, state, pre, scratch)
         lockstep_cycles(net, c, state, run_len, counts)
         for a in range(n_agents):
-            total += counts[a, 0] + counts[a, 1] + counts[a, 2] + counts[a, 3]
+            total += counts[0, a] + counts[1, a] + counts[2, a] + counts[3, a]
     return total
 
 

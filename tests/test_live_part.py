@@ -62,15 +62,15 @@ def _per_agent_counts(net, c, readings, pre, window, out):
 def _lockstep_counts(net, c, readings, pre, window, out):
     n_ticks, n_agents = readings.shape
     st = new_lockstep(net, c, n_agents)
-    scratch = np.zeros((n_agents, out.shape[2]), np.int64)
-    counts = np.zeros((n_agents, out.shape[2]), np.int64)
+    scratch = np.zeros((out.shape[2], n_agents), np.int64)
+    counts = np.zeros((out.shape[2], n_agents), np.int64)
     for k in range(n_ticks):
         for a in range(n_agents):
             for j in range(10):
                 lockstep_spike(net, c, st, a, readings[k, a], j, ENCODER_CHARGE)
         lockstep_cycles(net, c, st, pre, scratch)
         lockstep_cycles(net, c, st, window, counts)
-        out[k] = counts
+        out[k] = counts.T
 
 
 def _counts(net: Network, readings: np.ndarray, kernel=_per_agent_counts) -> np.ndarray:

@@ -54,8 +54,8 @@ def _both(net, c, n_agents, spikes, pre, window, x86, out_ref, out_new, charges_
     new = new_lockstep(net, c, n_agents)
     n_out = out_ref.shape[3]
     scratch = np.zeros(n_out, np.int64)
-    counts = np.zeros((n_agents, n_out), np.int64)
-    pre_counts = np.zeros((n_agents, n_out), np.int64)
+    counts = np.zeros((n_out, n_agents), np.int64)
+    pre_counts = np.zeros((n_out, n_agents), np.int64)
     m = charges_ref.shape[2]
     rows = spikes.shape[2]
     inputs = np.zeros(rows, np.int64)
@@ -81,8 +81,8 @@ def _both(net, c, n_agents, spikes, pre, window, x86, out_ref, out_new, charges_
         lockstep_cycles(net, c, new, pre, pre_counts, x86)
         lockstep_cycles(net, c, new, window, counts, x86)
         for a in range(n_agents):
-            out_new[k, a, 0] = pre_counts[a]
-            out_new[k, a, 1] = counts[a]
+            out_new[k, a, 0] = pre_counts[:, a]
+            out_new[k, a, 1] = counts[:, a]
             for j in range(m):
                 charges_new[k, a, j] = new.charge[j, a] * 1_000_003 + new.last_event[j, a]
 
@@ -170,8 +170,8 @@ def test_golden_caspian_traces(case):
     net = compile_networks([Network.load(DATA / case["network_file"])])
     n_agents = 4
     st = new_lockstep(net, 0, n_agents)
-    pre_counts = np.zeros((n_agents, 4), np.int64)
-    counts = np.zeros((n_agents, 4), np.int64)
+    pre_counts = np.zeros((4, n_agents), np.int64)
+    counts = np.zeros((4, n_agents), np.int64)
     for tick, h in enumerate(case["sensor"]):
         for a in range(n_agents):
             for j in range(10):
@@ -179,19 +179,19 @@ def test_golden_caspian_traces(case):
         lockstep_cycles(net, 0, st, case["pre"], pre_counts)
         lockstep_cycles(net, 0, st, case["run_cycles"], counts)
         for a in range(n_agents):
-            np.testing.assert_array_equal(counts[a], case["counts"][tick])
+            np.testing.assert_array_equal(counts[:, a], case["counts"][tick])
 
 
 @pytest.mark.parametrize("n_agents", [1, 10, 16, 17])
 def test_padding_lanes_stay_silent(n_agents):
     """The lanes past the agents (up to a multiple of LANE_BLOCK) get no event, charge or fire,
-    while the agents' own lanes do; counts of more rows than lanes is refused."""
+    while the agents' own lanes do; counts of more columns than lanes is refused."""
     rng = np.random.default_rng(5)
     net = compile_networks([random_network(rng, 6, True, True)])
     st = new_lockstep(net, 0, n_agents)
     lanes = st.charge.shape[1]
     assert lanes % LANE_BLOCK == 0 and n_agents <= lanes < n_agents + LANE_BLOCK
-    counts = np.zeros((n_agents, 4), np.int64)
+    counts = np.zeros((4, n_agents), np.int64)
     spikes = _encoder_spikes(rng, 40, n_agents)
     events = 0
     for k in range(spikes.shape[0]):
@@ -202,8 +202,8 @@ def test_padding_lanes_stay_silent(n_agents):
         assert not st.ring[:, :, n_agents:].any() and not st.queued[:, n_agents:].any()
         assert not st.charge[:, n_agents:].any() and (st.last_event[:, n_agents:] == -1).all()
     assert events > 0
-    with pytest.raises(IndexError, match="more rows"):
-        lockstep_cycles(net, 0, st, 1, np.zeros((lanes + 1, 4), np.int64))
+    with pytest.raises(IndexError, match="more columns"):
+        lockstep_cycles(net, 0, st, 1, np.zeros((4, lanes + 1), np.int64))
 
 
 def test_bad_spikes_raise():
@@ -330,7 +330,7 @@ def test_what_the_int32_ring_cannot_hold_is_refused():
     with pytest.raises(OverflowError, match="MAX_SLOT_SPIKES"):
         for _ in range(lockstep.MAX_SLOT_SPIKES // lockstep.MAX_SPIKE_CHARGE + 1):
             lockstep.lockstep_spike(net, 0, st, 1, 0, 0, lockstep.MAX_SPIKE_CHARGE)
-    counts = np.zeros((3, 4), np.int64)
+    counts = np.zeros((4, 3), np.int64)
 
     @nb.njit
     def run(net, st, n, counts):
@@ -354,7 +354,7 @@ def test_lane_loops_are_compiled_512_bits_wide():
     opts = {k: v for k, v in lockstep._cycles_any.targetoptions.items() if k != "nopython"}
     fn = nb.njit(**{**opts, "cache": False})(lockstep._cycles_any.py_func)
     net = compile_networks([Network.template(2, 4)])
-    fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((16, 4), np.int64), False)
+    fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((4, 16), np.int64), False)
     (sig,) = fn.signatures
     assert '"prefer-vector-width"="512"' in fn.inspect_llvm(sig)
     if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):

@@ -142,7 +142,7 @@ def init(p, c, n):
     n_spikes = int(misc[4])
     n_out = nets.outputs.shape[1]
     rows = min(int(misc[6]), TABLE_VALUES)
-    return (new_lockstep(nets, c, n), np.zeros((n, n_out), np.int64), np.zeros((n, n_out), np.int64),
+    return (new_lockstep(nets, c, n), np.zeros((n_out, n), np.int64), np.zeros((n_out, n), np.int64),
             np.zeros((rows, n_spikes), np.int64), np.zeros((rows, n_spikes), np.int64),
             np.zeros((rows, n_spikes), np.int64), np.zeros(rows, np.int64))
 
@@ -171,6 +171,6 @@ def make_act(encode, decode):
         lockstep_cycles(nets, c, state, pre, pre_counts, x86)
         lockstep_cycles(nets, c, state, window, counts, x86)
         for a in range(n):
-            v[a], w[a] = decode(dec, counts[a], v_max, w_max)
+            v[a], w[a] = decode(dec, counts[:, a], v_max, w_max)
 
     return act

@@ -46,8 +46,8 @@ loops it dispatches to, see ``swarmlab.borrow``):
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
 one encoding per reading value),
-``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[a, o]; a state of
-``FIXED_LANES`` lanes with as many count rows runs a loop compiled for that lane count).
+``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[o, a]; a state of
+``FIXED_LANES`` lanes with as many count columns runs a loop compiled for that lane count).
 """
 from __future__ import annotations
 
@@ -239,7 +239,7 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
 
 
 def _cycles_kernel(fixed_lanes):
-    """lockstep_cycles' loop, compiled for states of `fixed_lanes` lanes and counts of as many rows
+    """lockstep_cycles' loop, compiled for states of `fixed_lanes` lanes and counts of as many columns
     (a compile-time trip count: LLVM drops the loops' remainder dispatch and unrolls them), or for
     any lane and row count with fixed_lanes = 0."""
 
@@ -247,7 +247,7 @@ def _cycles_kernel(fixed_lanes):
     def cycles(net, c, st, n_cycles, counts, x86_wrap):
         wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.borrow)
         n_lanes = fixed_lanes if fixed_lanes else st.charge.shape[1]
-        n_agents = fixed_lanes if fixed_lanes else counts.shape[0]
+        n_agents = fixed_lanes if fixed_lanes else counts.shape[1]
         counts[:, :] = 0
         mask = np.uint64(st.ring.shape[0] - 1)
         n_words = st.queued_any.shape[0]
@@ -268,7 +268,7 @@ def _cycles_kernel(fixed_lanes):
                     o = net.out_index[c, m]
                     if o >= 0:
                         for a in range(n_agents):
-                            counts[a, o] -= queued[m, a]
+                            counts[o, a] -= queued[m, a]
                     base = np.uint64(t + net.axon_delay[c, m])
                     for e in range(net.edge_ptr[c, m], net.edge_ptr[c, m + np.uint64(1)]):
                         slot = (base + np.uint64(net.edge_delay[c, e])) & mask
@@ -329,13 +329,13 @@ _cycles_any = _cycles_kernel(0)
 
 @nb.njit(cache=True, inline="always")  # into the caller: one call (and its reference counts) per run
 def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
-    """Simulate cycles [now, now + n_cycles) of every agent; counts[a, o] = fires of output o
-    (one row per agent, at most one per lane)."""
-    if counts.shape[0] > st.charge.shape[1]:
-        raise IndexError("lockstep_cycles: counts has more rows than the state has lanes")
+    """Simulate cycles [now, now + n_cycles) of every agent; counts[o, a] = fires of output o
+    (a row per output, a column per agent, at most one per lane: the lanes' fires add as vectors)."""
+    if counts.shape[1] > st.charge.shape[1]:
+        raise IndexError("lockstep_cycles: counts has more columns than the state has lanes")
     if n_cycles > MAX_CYCLES - st.now[0]:
         raise OverflowError("lockstep_cycles: a run past cycle MAX_CYCLES (int32 cycles in the lanes)")
-    if st.charge.shape[1] == FIXED_LANES and counts.shape[0] == FIXED_LANES:
+    if st.charge.shape[1] == FIXED_LANES and counts.shape[1] == FIXED_LANES:
         _cycles_fixed(net, c, st, n_cycles, counts, x86_wrap)
     else:
         _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
