@@ -137,10 +137,10 @@ def _check_spike(n_inputs, input_index, offset, charge):
 
 @nb.njit(cache=True, inline="always")
 def _entry_overflows(v):
-    """1 if ring entry v holds more input spikes than the int32 encoding allows (see above)."""
-    n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
-    w = I32(v - I32(n_ev << I32(20)))
-    return I32(I32(abs(w) > I32(MAX_SLOT_SPIKES)) | I32(n_ev > I32(1023)))
+    """Nonzero if ring entry v = count * EVENT + w holds more input spikes than the int32
+    encoding allows (w outside [-MAX_SLOT_SPIKES, MAX_SLOT_SPIKES) or a count above 1023): then
+    v + MAX_SLOT_SPIKES has bit 19 (w) or bit 30 (the count) set.  One add and one and a lane."""
+    return I32(I32(v + I32(MAX_SLOT_SPIKES)) & I32((1 << 19) | (1 << 30)))
 
 
 @nb.njit(cache=True, inline="always")
@@ -213,7 +213,7 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
             for a in range(n):
                 v = I32(ring[slot, m, a] + I32(add & I32(-I32(reading[a] == h))))
                 ring[slot, m, a] = v
-                over = I32(over + _entry_overflows(v))
+                over = I32(over | _entry_overflows(v))
             if over:
                 _raise_overflow()
             _mark(st.ring_any[slot], m)
@@ -292,7 +292,7 @@ def _cycles_kernel(fixed_lanes):
                     m = np.uint64(wd * 64) + j
                     lk = net.leak[c, m]
                     thr = I32(min(max(net.threshold[c, m], -(1 << 30)), 1 << 30))  # charges stay below 2**20
-                    q_any = I32(0)
+                    q_any = False
                     lk32 = I32(min(max(lk, 0), 4))
                     tau_mask = I32(I32(I32(1) << lk32) - I32(1))
                     step = I32(I32(4) - lk32)
@@ -309,10 +309,10 @@ def _cycles_kernel(fixed_lanes):
                         hm = I32(-I32(n_ev != I32(0)))
                         charge[m, a] = I32(I32(q & hm) | I32(old & I32(~hm)))
                         last[m, a] = I32(I32(t32 & hm) | I32(last[m, a] & I32(~hm)))
-                        f = I32(hm & I32(-I32(q > thr)))
-                        queued[m, a] = f
-                        q_any = I32(q_any + f)
-                    any_q |= np.uint64(q_any != 0) << j
+                        fired = (n_ev != I32(0)) & (q > thr)
+                        queued[m, a] = I32(-I32(fired))
+                        q_any = q_any | fired  # an or of booleans: LLVM tests the vector's lanes at once (kortest)
+                    any_q |= np.uint64(q_any) << j
                 st.queued_any[wd] = any_q
             t += 1
         st.now[0] = t
