@@ -34,7 +34,8 @@ idx   field           dtype / shape       meaning
 3     ring_any        uint64[R, W]        bit m: some agent has an event for neuron m in that slot
 4     queued          int32[M, A]         -1 (all bits set): over threshold after the latest cycle
                                           (fires next), else 0; a mask, so the fire phase
-                                          selects with AND instead of multiplying
+                                          selects with AND instead of multiplying; valid for
+                                          the neurons of queued_any (others keep stale rows)
 5     queued_any      uint64[W]           bit m: queued for some agent
 6     now             int64[1]            the next cycle to simulate (shared by all agents)
 ====  ==============  ==================  ==================================================
@@ -277,9 +278,8 @@ def _cycles_kernel(fixed_lanes):
                         for a in range(n_lanes):
                             ring[slot, dst, a] = I32(ring[slot, dst, a] + I32(queued[m, a] & we))
                         _mark(st.ring_any[slot], dst)
-                    for a in range(n_lanes):
+                    for a in range(n_lanes):  # queued[m] is left: the next visit of m rewrites it, none reads it before
                         charge[m, a] = I32(charge[m, a] & I32(~queued[m, a]))
-                        queued[m, a] = 0
             # 2. + 3. Input and synapse phases.
             slot = np.uint64(t) & mask
             for wd in range(n_words):
