@@ -28,8 +28,8 @@ from swarmlab.contracts import Controller
 from swarmlab.errors import ConfigError, check
 from swarmlab.registry import controllers
 from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, NetworkFormatError
-from swarmlab.snn.lockstep import (FIXED_LANES, MAX_IN_DEGREE, MAX_IN_WEIGHT, lockstep_cycles, lockstep_spikes,
-                                   lockstep_table_spikes, new_lockstep, over_bounds)
+from swarmlab.snn.lockstep import (FIXED_LANES, MAX_IN_DEGREE, MAX_IN_WEIGHT, in_bounds, lockstep_cycles,
+                                   lockstep_spikes, lockstep_table_spikes, new_lockstep)
 from swarmlab.snn.processor import NetArrays, compile_networks
 
 
@@ -79,7 +79,7 @@ class SNNController(Controller):
     def kernel_params(self, genomes) -> tuple:
         # only the part of each network that can change an output's spikes (exact; Network.live_graph)
         nets = compile_networks(list(genomes), live_only=True)
-        bad = over_bounds(nets)
+        bad = [c for c in range(len(genomes)) if not in_bounds(nets, c)]
         if bad:
             raise ConfigError(f"network {bad[0]} of the batch: a neuron has more than {MAX_IN_DEGREE} incoming synapses or "
                               f"their |weights| sum above {MAX_IN_WEIGHT} (the processor's int32 event ring)")

@@ -10,7 +10,7 @@ only those are visited.  The arithmetic is exactly ``run_cycles``'s, agent by ag
 against it on random networks and against the golden Caspian traces).
 
 The lanes are int32, 16 to a 512-bit vector (int64 lanes ran the 52-node network's episode
-~1.3x slower).  Ring entries carry the event count and the summed weight in one int32:
+~1.4x slower).  Ring entries carry the event count and the summed weight in one int32:
 ``sum(EVENT + w)`` with ``EVENT = 2**20``.  A nonzero entry means "has an event" (a weight-0
 event still refreshes, i.e. leaks, its neuron), and the weight sum is the entry minus
 ``count * EVENT``, exact while it stays within +-2**19 and the count below 2048.  That holds by
@@ -84,17 +84,17 @@ class Lockstep(NamedTuple):
     now: np.ndarray
 
 
-def over_bounds(nets) -> list[int]:
-    """The networks of a packed batch whose synapses the int32 ring cannot hold (a neuron with
-    more than MAX_IN_DEGREE incoming synapses or their |weights| summing above MAX_IN_WEIGHT)."""
-    bad = []
-    for c in range(nets.n_nodes.shape[0]):
-        n_edges = int(nets.edge_ptr[c, nets.n_nodes[c]])
-        dst = nets.edge_dst[c, :n_edges]
-        weight = np.bincount(dst, np.abs(nets.edge_weight[c, :n_edges]).astype(np.float64), minlength=1)
-        if n_edges and (weight.max() > MAX_IN_WEIGHT or np.bincount(dst).max() > MAX_IN_DEGREE):
-            bad.append(c)
-    return bad
+@nb.njit(cache=True)
+def in_bounds(net, c):
+    """Whether network c's synapses fit the int32 ring: no neuron with more than MAX_IN_DEGREE
+    incoming synapses or their |weights| summing above MAX_IN_WEIGHT."""
+    M = max(1, net.n_nodes[c])
+    weight = np.zeros(M, np.int64)
+    degree = np.zeros(M, np.int64)
+    for e in range(net.edge_ptr[c, M]):
+        weight[net.edge_dst[c, e]] += abs(net.edge_weight[c, e])
+        degree[net.edge_dst[c, e]] += 1
+    return weight.max() <= MAX_IN_WEIGHT and degree.max() <= MAX_IN_DEGREE
 
 
 @nb.njit(cache=True)
@@ -102,12 +102,7 @@ def new_lockstep(net, c, n_agents):
     """Fresh state (charges 0, nothing pending, cycle 0) for n_agents copies of network c, in
     n_agents rounded up to LANE_BLOCK lanes."""
     M, W, R = state_sizes(net, c)
-    weight = np.zeros(M, np.int64)
-    degree = np.zeros(M, np.int64)
-    for e in range(net.edge_ptr[c, M]):
-        weight[net.edge_dst[c, e]] += abs(net.edge_weight[c, e])
-        degree[net.edge_dst[c, e]] += 1
-    if weight.max() > MAX_IN_WEIGHT or degree.max() > MAX_IN_DEGREE:
+    if not in_bounds(net, c):
         raise ValueError("lockstep: a neuron's incoming synapses exceed MAX_IN_DEGREE or their |weights| MAX_IN_WEIGHT")
     lanes = (n_agents + LANE_BLOCK - 1) // LANE_BLOCK * LANE_BLOCK
     return Lockstep(
