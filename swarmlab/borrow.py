@@ -23,7 +23,7 @@ none they were given; the results are the same either way.
 `wide_vectors()`, called at the top of a compiled function, lets LLVM vectorise that function's
 loops with 512-bit registers where the CPU has AVX-512. LLVM prefers 256 bits on Intel cores (a
 wide loop used to slow the clock); the lockstep processor's lane loops ran 12-21 % faster at 512
-(8 int64 lanes a register), while the episode's physics ran about 5 % slower, so only the functions
+(then 8 int64 lanes a register), while the episode's physics ran about 5 % slower, so only the functions
 that call it get it. A CPU without AVX-512 vectorises as wide as it can; results are identical.
 
 `shl32(x, s)` and `ashr32(x, s)` shift int32 values as int32 instructions (s in 0 .. 31). numba
