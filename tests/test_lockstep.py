@@ -357,5 +357,16 @@ def test_lane_loops_are_compiled_512_bits_wide():
     fn(net, 0, new_lockstep(net, 0, 16), 1, np.zeros((4, 16), np.int64), False)
     (sig,) = fn.signatures
     assert '"prefer-vector-width"="512"' in fn.inspect_llvm(sig)
+    asm = fn.inspect_asm(sig)
     if "+avx512f" in llvm.get_host_cpu_features().flatten().split(","):
-        assert "zmm" in fn.inspect_asm(sig)
+        assert "zmm" in asm
+    # the leak factor is arithmetic (no per-lane table gather) and no lane store is a select's
+    # (a masked store: slow on AVX2 CPUs)
+    assert "gather" not in asm and "vpmaskmov" not in asm
+
+
+def test_leak_cubic_is_the_leak_table():
+    from swarmlab.snn.lockstep import LEAK_FACTOR, leak_factor
+
+    got = nb.njit(lambda: [leak_factor(np.int32(k)) for k in range(16)])()
+    assert got == LEAK_FACTOR.tolist()

@@ -216,8 +216,20 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
 
 
 # LEAK_LUT's factor for a gap that is r (mod tau) cycles past a multiple of tau, indexed by
-# r * 16 / tau (0 .. 15): 1024 for r = 0 (only the halvings apply), else LEAK_LUT[16 - index]
+# k = r * 16 / tau (0 .. 15): 1024 for k = 0 (only the halvings apply), else LEAK_LUT[16 - k]
 LEAK_FACTOR = np.array([1024] + [int(LEAK_LUT[16 - k]) for k in range(1, 16)], np.int32)
+# The same 16 factors as a cubic in k, floor(poly(k) / 2**9), exact on 0 .. 15 (tested): a table
+# lookup per lane is a gather, which AVX2 CPUs run as 8 scalar loads (the episode ran ~1.3x slower)
+LEAK_CUBIC = (-5, 471, -22643, 524551)
+
+
+@nb.njit(cache=True, inline="always")
+def leak_factor(k):
+    """LEAK_FACTOR[k] for int32 k in 0 .. 15, by LEAK_CUBIC (vector arithmetic, no lookup)."""
+    f = I32(I32(I32(LEAK_CUBIC[0]) * k) + I32(LEAK_CUBIC[1]))
+    f = I32(I32(f * k) + I32(LEAK_CUBIC[2]))
+    f = I32(I32(f * k) + I32(LEAK_CUBIC[3]))
+    return ashr32(f, I32(9))
 
 
 @nb.njit(cache=True, inline="always")
@@ -227,7 +239,7 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
     |q| * factor < 2**31 (charges stay below 2**20, factors at most 1024), and a shift of 31 or
     more leaves 0 there, as a full leak (s >= 32) or Caspian C++'s shift mod 32 (x86_wrap) does.
     lk in 0 .. 4, tau_mask = tau - 1, step = 4 - lk (r << step = r * 16 / tau)."""
-    factor = LEAK_FACTOR[shl32(I32(gap & tau_mask), step)]
+    factor = leak_factor(shl32(I32(gap & tau_mask), step))
     s = I32(max(ashr32(gap, lk), I32(0)))
     s = I32(s & I32(31)) if x86_wrap else I32(min(s, I32(31)))
     m = ashr32(I32(I32(abs(q)) * factor), I32(min(I32(s + I32(10)), I32(31))))
@@ -295,15 +307,19 @@ def _cycles_kernel(fixed_lanes):
                         v = ring[slot, m, a]
                         ring[slot, m, a] = 0
                         n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
-                        old = charge[m, a]
-                        q = old
-                        gap = I32(t32 - last[m, a])
+                        hm = I32(-I32(n_ev != I32(0)))
+                        q = charge[m, a]
+                        gap = I32(I32(t32 - last[m, a]) & hm)  # 0 without an event: the leak is then the identity
                         if lk >= 0:
                             q = _int32_leak(q, gap, lk32, tau_mask, step, x86_wrap)
-                        q = I32(I32(min(max(q, I32(INT16_MIN)), I32(INT16_MAX))) + I32(v - I32(n_ev << I32(20))))
-                        hm = I32(-I32(n_ev != I32(0)))
-                        charge[m, a] = I32(I32(q & hm) | I32(old & I32(~hm)))
-                        last[m, a] = I32(I32(t32 & hm) | I32(last[m, a] & I32(~hm)))
+                        # Clamped only with an event (without: to int32's own bounds, a no-op), so that a lane
+                        # with no event keeps its charge and last event by arithmetic; a select would become a
+                        # masked store, which AVX2 CPUs (AMD's above all) run slowly
+                        lo = I32(I32(INT16_MIN) & I32(hm | I32(-(1 << 31))))
+                        hi = I32(I32(INT16_MAX) | I32(I32(~hm) & I32((1 << 31) - 1)))
+                        q = I32(I32(min(max(q, lo), hi)) + I32(v - I32(n_ev << I32(20))))
+                        charge[m, a] = q
+                        last[m, a] = I32(last[m, a] + gap)
                         fired = (n_ev != I32(0)) & (q > thr)
                         queued[m, a] = I32(-I32(fired))
                         q_any = q_any | fired  # an or of booleans: LLVM tests the vector's lanes at once (kortest)
