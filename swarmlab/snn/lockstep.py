@@ -239,11 +239,47 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
     |q| * factor < 2**31 (charges stay below 2**20, factors at most 1024), and a shift of 31 or
     more leaves 0 there, as a full leak (s >= 32) or Caspian C++'s shift mod 32 (x86_wrap) does.
     lk in 0 .. 4, tau_mask = tau - 1, step = 4 - lk (r << step = r * 16 / tau)."""
-    factor = leak_factor(shl32(I32(gap & tau_mask), step))
+    if lk == 0:
+        factor = I32(1024)  # tau = 1: no fraction of tau
+    elif lk == 1:
+        factor = I32(I32(1024) - I32(I32(300) & I32(-I32(gap & I32(1)))))  # k = 0 or 8: 1024 or 724
+    else:
+        factor = leak_factor(shl32(I32(gap & tau_mask), step))
     s = I32(max(ashr32(gap, lk), I32(0)))
     s = I32(s & I32(31)) if x86_wrap else I32(min(s, I32(31)))
     m = ashr32(I32(I32(abs(q)) * factor), I32(min(I32(s + I32(10)), I32(31))))
     return m if q >= 0 else I32(-m)
+
+
+@nb.njit(cache=True, inline="always")
+def _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap):
+    """The input and synapse phases of neuron m in every lane (lk: its leak, -1 = none; a constant
+    where it is inlined); returns whether some lane is now over threshold."""
+    q_any = False
+    lk32 = I32(min(max(lk, 0), 4))
+    tau_mask = I32(I32(I32(1) << lk32) - I32(1))
+    step = I32(I32(4) - lk32)
+    for a in range(n_lanes):
+        v = ring[slot, m, a]
+        ring[slot, m, a] = 0
+        n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
+        hm = I32(-I32(n_ev != I32(0)))
+        q = charge[m, a]
+        gap = I32(I32(t32 - last[m, a]) & hm)  # 0 without an event: the leak is then the identity
+        if lk >= 0:
+            q = _int32_leak(q, gap, lk32, tau_mask, step, x86_wrap)
+        # Clamped only with an event (without: to int32's own bounds, a no-op), so that a lane
+        # with no event keeps its charge and last event by arithmetic; a select would become a
+        # masked store, which AVX2 CPUs (AMD's above all) run slowly
+        lo = I32(I32(INT16_MIN) & I32(hm | I32(-(1 << 31))))
+        hi = I32(I32(INT16_MAX) | I32(I32(~hm) & I32((1 << 31) - 1)))
+        q = I32(I32(min(max(q, lo), hi)) + I32(v - I32(n_ev << I32(20))))
+        charge[m, a] = q
+        last[m, a] = I32(last[m, a] + gap)
+        fired = (n_ev != I32(0)) & (q > thr)
+        queued[m, a] = I32(-I32(fired))
+        q_any = q_any | fired  # an or of booleans: LLVM tests the vector's lanes at once (kortest)
+    return q_any
 
 
 def _cycles_kernel(fixed_lanes):
@@ -299,30 +335,20 @@ def _cycles_kernel(fixed_lanes):
                     m = np.uint64(wd * 64) + j
                     lk = net.leak[c, m]
                     thr = I32(min(max(net.threshold[c, m], -(1 << 30)), 1 << 30))  # charges stay below 2**20
-                    q_any = False
-                    lk32 = I32(min(max(lk, 0), 4))
-                    tau_mask = I32(I32(I32(1) << lk32) - I32(1))
-                    step = I32(I32(4) - lk32)
-                    for a in range(n_lanes):  # LLVM unswitches the loop-invariant leak tests
-                        v = ring[slot, m, a]
-                        ring[slot, m, a] = 0
-                        n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
-                        hm = I32(-I32(n_ev != I32(0)))
-                        q = charge[m, a]
-                        gap = I32(I32(t32 - last[m, a]) & hm)  # 0 without an event: the leak is then the identity
-                        if lk >= 0:
-                            q = _int32_leak(q, gap, lk32, tau_mask, step, x86_wrap)
-                        # Clamped only with an event (without: to int32's own bounds, a no-op), so that a lane
-                        # with no event keeps its charge and last event by arithmetic; a select would become a
-                        # masked store, which AVX2 CPUs (AMD's above all) run slowly
-                        lo = I32(I32(INT16_MIN) & I32(hm | I32(-(1 << 31))))
-                        hi = I32(I32(INT16_MAX) | I32(I32(~hm) & I32((1 << 31) - 1)))
-                        q = I32(I32(min(max(q, lo), hi)) + I32(v - I32(n_ev << I32(20))))
-                        charge[m, a] = q
-                        last[m, a] = I32(last[m, a] + gap)
-                        fired = (n_ev != I32(0)) & (q > thr)
-                        queued[m, a] = I32(-I32(fired))
-                        q_any = q_any | fired  # an or of booleans: LLVM tests the vector's lanes at once (kortest)
+                    # one loop per tau = 2**lk, so that its leak constants fold into it (a run-time lk
+                    # made every shift a per-lane variable one and kept the factor's cubic for all)
+                    if lk < 0:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, -1, x86_wrap)
+                    elif lk == 0:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 0, x86_wrap)
+                    elif lk == 1:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 1, x86_wrap)
+                    elif lk == 2:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 2, x86_wrap)
+                    elif lk == 3:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 3, x86_wrap)
+                    else:
+                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 4, x86_wrap)
                     any_q |= np.uint64(q_any) << j
                 st.queued_any[wd] = any_q
             t += 1
