@@ -4,8 +4,8 @@ swarmlab's compiled processor runs many agents x ticks in one compiled call (aft
 both ways: each agent's copy of the network on its own (`run_cycles`, the per-agent processor) and
 all agents' copies together (`lockstep_cycles`), and lockstep on the network's live part
 (`compile_networks(..., live_only=True)`: what the episode runs); all must count the same
-output spikes.  Last column: the live part with `--lanes` (80) agents advanced together, as the
-episode kernel runs 8 ten-agent episodes of one network side by side (SNNController.lanes).  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
+output spikes.  Last column: the live part with `--lanes` (160) agents advanced together, as the
+episode kernel runs 16 ten-agent episodes of one network side by side (SNNController.lanes).  caspyan (pure Python) runs fewer ticks, with the same encoder.  Random sensor
 sequences, fixed seed.
 
     .venv/bin/python bench/bench_processor.py [--agents 10] [--ticks 2000] [--pre 3]
@@ -118,7 +118,7 @@ def main() -> None:
     ap.add_argument("--caspyan-ticks", type=int, default=50, help="ticks per agent for caspyan")
     ap.add_argument("--pre", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--lanes", type=int, default=80, help="agents advanced together in the last column")
+    ap.add_argument("--lanes", type=int, default=160, help="agents advanced together in the last column")
     args = ap.parse_args()
 
     rng = np.random.default_rng(12345)

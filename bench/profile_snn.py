@@ -1,6 +1,6 @@
 """Where an SNN episode's controller time goes: the processor replayed on recorded readings.
 
-    python bench/profile_snn.py [--network authors_mill_7node] [--spawns 8] [--rounds 5]
+    python bench/profile_snn.py [--network authors_mill_7node] [--spawns 16] [--rounds 5]
 
 Runs real episodes of the network (`--spawns` of them side by side, as the episode kernel does),
 records every agent's reading at every tick, and replays those readings through the controller's
@@ -38,7 +38,7 @@ def _replay(params, readings, act, init, lanes):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--network", default="authors_mill_7node")
-    ap.add_argument("--spawns", type=int, default=8, help="episodes side by side (SNNController.lanes / agents)")
+    ap.add_argument("--spawns", type=int, default=16, help="episodes side by side (SNNController.lanes / agents)")
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
     from bench_snn_episode import network_path

@@ -14,7 +14,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from swarmlab.snn.lockstep import LANE_BLOCK, lockstep_cycles, lockstep_spike, lockstep_spikes, lockstep_table_spikes, new_lockstep
+from swarmlab.snn.lockstep import FIXED_LANES, LANE_BLOCK, lockstep_cycles, lockstep_spike, lockstep_spikes, lockstep_table_spikes, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
 from swarmlab.snn.processor import (
     ENCODER_CHARGE,
@@ -111,7 +111,7 @@ def _encoder_spikes(rng, n_ticks, n_agents, n_spikes=10):
 
 
 @pytest.mark.parametrize("leak", [True, False])
-@pytest.mark.parametrize("n_agents", [1, 3, 10, 17, 75, 80])  # 80: FIXED_LANES' own loop; 75: 80 lanes, the general one
+@pytest.mark.parametrize("n_agents", [1, 3, 10, 17, 75, FIXED_LANES - 5, FIXED_LANES])  # FIXED_LANES: its own loop
 def test_random_networks_match_per_agent_processor(leak, n_agents):
     rng = np.random.default_rng(100 + n_agents + 7 * leak)
     total = 0

@@ -48,7 +48,7 @@ class SNNController(Controller):
     kernel_module = "swarmlab.controllers.snn"
     genome_kind = "network"
     uses_codec = True
-    lanes = FIXED_LANES  # agents advanced together: 8 episodes of 10, ~2x cheaper per agent-tick than 10 alone
+    lanes = FIXED_LANES  # agents advanced together: 16 episodes of 10, ~2.5x cheaper per agent-tick than 10 alone
 
     def __init__(self, cfg: SNNConfig, dynamics=None, sensor=None, encoder=None, decoder=None, **_):
         if encoder is None or decoder is None:

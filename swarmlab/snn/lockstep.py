@@ -245,7 +245,7 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
         factor = I32(I32(1024) - I32(I32(300) & I32(-I32(gap & I32(1)))))  # k = 0 or 8: 1024 or 724
     else:
         factor = leak_factor(shl32(I32(gap & tau_mask), step))
-    s = I32(max(ashr32(gap, lk), I32(0)))
+    s = ashr32(gap, lk)  # gap >= 0
     s = I32(s & I32(31)) if x86_wrap else I32(min(s, I32(31)))
     m = ashr32(I32(I32(abs(q)) * factor), I32(min(I32(s + I32(10)), I32(31))))
     return m if q >= 0 else I32(-m)
@@ -255,15 +255,14 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
 def _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap):
     """The input and synapse phases of neuron m in every lane (lk: its leak, -1 = none; a constant
     where it is inlined); returns whether some lane is now over threshold."""
-    q_any = False
+    q_any = I32(0)
     lk32 = I32(min(max(lk, 0), 4))
     tau_mask = I32(I32(I32(1) << lk32) - I32(1))
     step = I32(I32(4) - lk32)
     for a in range(n_lanes):
         v = ring[slot, m, a]
         ring[slot, m, a] = 0
-        n_ev = I32(I32(v + I32(_HALF_EVENT)) >> I32(20))
-        hm = I32(-I32(n_ev != I32(0)))
+        hm = I32(-I32(v != I32(0)))  # an entry is nonzero exactly when it holds an event
         q = charge[m, a]
         gap = I32(I32(t32 - last[m, a]) & hm)  # 0 without an event: the leak is then the identity
         if lk >= 0:
@@ -273,13 +272,14 @@ def _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap)
         # masked store, which AVX2 CPUs (AMD's above all) run slowly
         lo = I32(I32(INT16_MIN) & I32(hm | I32(-(1 << 31))))
         hi = I32(I32(INT16_MAX) | I32(I32(~hm) & I32((1 << 31) - 1)))
-        q = I32(I32(min(max(q, lo), hi)) + I32(v - I32(n_ev << I32(20))))
+        w = I32(I32(I32(v + I32(_HALF_EVENT)) & I32(EVENT - 1)) - I32(_HALF_EVENT))  # the entry's weight sum
+        q = I32(I32(min(max(q, lo), hi)) + w)
         charge[m, a] = q
         last[m, a] = I32(last[m, a] + gap)
-        fired = (n_ev != I32(0)) & (q > thr)
-        queued[m, a] = I32(-I32(fired))
-        q_any = q_any | fired  # an or of booleans: LLVM tests the vector's lanes at once (kortest)
-    return q_any
+        over = I32(I32(thr - q) & hm)  # negative: an event and over threshold (no overflow: |thr| <= 2**30)
+        queued[m, a] = ashr32(over, I32(31))
+        q_any = I32(q_any | over)  # an or of the values, not of masks: a plain vector or
+    return q_any < I32(0)
 
 
 def _cycles_kernel(fixed_lanes):
@@ -357,9 +357,9 @@ def _cycles_kernel(fixed_lanes):
     return cycles
 
 
-# 8 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
+# 16 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
 # episodes run in, with its own compiled loop; every other count runs the general one
-FIXED_LANES = 80
+FIXED_LANES = 160
 _cycles_fixed = _cycles_kernel(FIXED_LANES)
 _cycles_any = _cycles_kernel(0)
 
