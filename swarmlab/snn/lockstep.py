@@ -38,6 +38,8 @@ idx   field           dtype / shape       meaning
                                           the neurons of queued_any (others keep stale rows)
 5     queued_any      uint64[W]           bit m: queued for some agent
 6     now             int64[1]            the next cycle to simulate (shared by all agents)
+7     lane_mask       int32[A]            scratch of lockstep_table_spikes: -1 in the lanes of
+                                          the agents with the reading whose row it schedules
 ====  ==============  ==================  ==================================================
 
 njit entry points (no allocation in the last two; safe inside ``prange``; no array they write may
@@ -82,6 +84,7 @@ class Lockstep(NamedTuple):
     queued: np.ndarray
     queued_any: np.ndarray
     now: np.ndarray
+    lane_mask: np.ndarray
 
 
 @nb.njit(cache=True)
@@ -113,6 +116,7 @@ def new_lockstep(net, c, n_agents):
         np.zeros((M, lanes), np.int32),
         np.zeros(W, np.uint64),
         np.zeros(1, np.int64),
+        np.zeros(lanes, np.int32),
     )
 
 
@@ -193,10 +197,12 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
     mask = st.ring.shape[0] - 1
     now = st.now[0]
     ring = st.ring
+    lane_mask = st.lane_mask
     for h in range(ks.shape[0]):
-        present = False
-        for a in range(n):
-            present |= reading[a] == h
+        present = I32(0)
+        for a in range(n):  # the agents with reading h, as an int32 mask (read by every spike of the row)
+            lane_mask[a] = I32(-I32(reading[a] == h))
+            present = I32(present | lane_mask[a])
         if not present:
             continue
         k = ks[h]
@@ -207,7 +213,7 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
             add = I32(EVENT + charges[h, s])
             over = I32(0)
             for a in range(n):
-                v = I32(ring[slot, m, a] + I32(add & I32(-I32(reading[a] == h))))
+                v = I32(ring[slot, m, a] + I32(add & lane_mask[a]))
                 ring[slot, m, a] = v
                 over = I32(over | _entry_overflows(v))
             if over:
