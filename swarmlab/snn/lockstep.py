@@ -249,6 +249,11 @@ def _int32_leak(q, gap, lk, tau_mask, step, x86_wrap):
         factor = I32(1024)  # tau = 1: no fraction of tau
     elif lk == 1:
         factor = I32(I32(1024) - I32(I32(300) & I32(-I32(gap & I32(1)))))  # k = 0 or 8: 1024 or 724
+    elif lk == 2:  # k = 0, 4, 8, 12: 1024, 861, 724, 609, by the two bits of r
+        r = I32(gap & I32(3))
+        b0 = I32(-I32(r & I32(1)))
+        b1 = I32(-I32(I32(r >> I32(1)) & I32(1)))
+        factor = I32(I32(I32(1024) - I32(I32(163) & b0)) - I32(I32(I32(300) - I32(I32(48) & b0)) & b1))
     else:
         factor = leak_factor(shl32(I32(gap & tau_mask), step))
     s = ashr32(gap, lk)  # gap >= 0
