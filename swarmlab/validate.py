@@ -194,7 +194,7 @@ def estimate(configs: dict[str, Any]) -> dict[str, Any]:
         cycles = int(configs["controller"].pre) + int(getattr(configs.get("decoder"), "cycles", 10))
         # processor state with its delay ring per lane: a task advances up to `lanes` agents together
         lanes = max(n, int(getattr(registry.controllers.entry(configs["controller"].name).cls, "lanes", 1)) // n * n)
-        per_job += (lanes + 15) // 16 * 16 * neurons * 300 * 8
+        per_job += (lanes + 15) // 16 * 16 * neurons * 300 * 4  # int32 ring entries
         genomes += pop * neurons * 64
     memory = series + reduce_tmp + trajectory + genomes + per_job * cores
     work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + NEURON_CYCLE_SECONDS * n * neurons * cycles)
