@@ -81,11 +81,13 @@ def test_episodes_side_by_side_equal_one_per_task(overrides):
     and in uneven groups."""
     from swarmlab.snn.network import Network
 
+    from swarmlab.controllers.snn import SNNController
+
     ep, _ = episode_for(["controller=snn", "world.ticks=150", "fitness.window=100", *overrides])
-    assert ep.episodes_together == (1 if "world.n_agents=64" in overrides else 8)
+    assert ep.episodes_together == SNNController.lanes // ep.world.n_agents  # 16 of 10 robots, 2 of 64
     nets = [Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_7node.json")),
             Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_52node.json"))]
-    seeds = [0, 4, 9, 2, 7]
+    seeds = [0, 4, 9, 2, 7, 12, 3, 15, 1, 8, 21, 5, 6, 30, 11, 14, 19]  # a full group (the lane count's own loop) and one more
     alone_eps = ep.episodes_together
     ep.episodes_together = 1
     alone = ep.run(nets, spawn_seeds=seeds, record=True)
