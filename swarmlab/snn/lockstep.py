@@ -225,7 +225,7 @@ def lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges):
 # k = r * 16 / tau (0 .. 15): 1024 for k = 0 (only the halvings apply), else LEAK_LUT[16 - k]
 LEAK_FACTOR = np.array([1024] + [int(LEAK_LUT[16 - k]) for k in range(1, 16)], np.int32)
 # The same 16 factors as a cubic in k, floor(poly(k) / 2**9), exact on 0 .. 15 (tested): a table
-# lookup per lane is a gather, which AVX2 CPUs run as 8 scalar loads (the episode ran ~1.3x slower)
+# lookup per lane is a gather, which AVX2 CPUs run as 8 scalar loads (the controller ran ~1.3x slower)
 LEAK_CUBIC = (-5, 471, -22643, 524551)
 
 
