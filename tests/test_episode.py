@@ -79,9 +79,8 @@ def test_episodes_side_by_side_equal_one_per_task(overrides):
     agents); every series, score and recorded trajectory equals one episode per task, also with
     sensor noise (keyed by each episode's spawn), on the grid paths with sensor memory (n = 64)
     and in uneven groups."""
-    from swarmlab.snn.network import Network
-
     from swarmlab.controllers.snn import SNNController
+    from swarmlab.snn.network import Network
 
     ep, _ = episode_for(["controller=snn", "world.ticks=150", "fitness.window=100", *overrides])
     assert ep.episodes_together == SNNController.lanes // ep.world.n_agents  # 16 of 10 robots, 2 of 64
