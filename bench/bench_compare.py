@@ -26,9 +26,9 @@ import numba
 numba.set_num_threads(1)
 root = sys.argv[1]
 import os
-if os.path.exists(root + "/swarmlab/assembly.py"):
-    from swarmlab.assembly import episode_for
-else:  # checkouts before swarmlab.assembly
+if os.path.exists(root + "/swarmlab/core/assembly.py"):
+    from swarmlab.core.assembly import episode_for
+else:  # checkouts before swarmlab.core.assembly
     sys.path.insert(0, root + "/tests")
     from helpers import episode_for as _ef
     episode_for = lambda o: _ef(o)[0]

@@ -30,7 +30,7 @@ MILLER = [0.8, 0.5, 0.85, 0.4]  # a milling genome (normalised)
 
 
 def episode(n_agents: int, ticks: int = 1000):
-    from swarmlab.assembly import episode_for
+    from swarmlab.core.assembly import episode_for
 
     side = 1.2 * math.sqrt(n_agents / 10)
     ep = episode_for([f"world.n_agents={n_agents}", f"world.arena_size={side}", f"world.ticks={ticks}"])

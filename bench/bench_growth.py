@@ -34,7 +34,7 @@ def network_path(name: str) -> Path:
 
 
 def episode(n: int, ticks: int = 1000, extra=()):
-    from swarmlab.assembly import episode_for
+    from swarmlab.core.assembly import episode_for
 
     window = min(450, ticks)
     return episode_for([f"world.n_agents={n}", f"world.arena_size={1.2 * math.sqrt(n / 10)}",

@@ -36,7 +36,7 @@ def network_path(name: str) -> Path:
 
 
 def symbolic_ms(n_episodes: int, repeats: int = 3, ep=None) -> float:
-    from swarmlab.assembly import episode_for
+    from swarmlab.core.assembly import episode_for
 
     numba.set_num_threads(1)
     ep = episode_for([]) if ep is None else ep
@@ -70,8 +70,10 @@ def main() -> None:
     ap.add_argument("--no-caspyan", action="store_true")
     ap.add_argument("--ratio-rounds", type=int, default=5, help="alternating SNN / symbolic rounds for the ratio")
     args = ap.parse_args()
-    from swarmlab.assembly import episode_for
-    from swarmlab.oracles import caspyan_episode
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the test oracles
+    from oracles import caspyan_episode
+
+    from swarmlab.core.assembly import episode_for
 
     from swarmlab.snn.network import Network
 

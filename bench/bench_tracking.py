@@ -23,9 +23,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--epochs", type=int, default=200)
     args = ap.parse_args()
-    from swarmlab.assembly import compose as compose_cfg
+    from swarmlab.core.assembly import compose as compose_cfg
 
-    from swarmlab import assembly, registry
+    from swarmlab.core import assembly, registry
 
     with tempfile.TemporaryDirectory() as d:
         os.chdir(d)

@@ -69,14 +69,14 @@ def genotype_key(net) -> tuple:
 
 def run_one(overrides: list[str], seed: int, budget: int, target: float, full: bool, heldout: int,
             threads: int) -> dict:
-    from swarmlab import registry
-    from swarmlab.assembly import (
+    from swarmlab.core import registry
+    from swarmlab.core.assembly import (
         build_episode,
         check_compatible,
         component_configs,
         compose,
     )
-    from swarmlab.spawns import max_epoch_episodes, score_epoch
+    from swarmlab.run.spawns import max_epoch_episodes, score_epoch
 
     cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
     configs = component_configs(cfg)

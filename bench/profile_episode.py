@@ -21,13 +21,11 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from swarmlab.borrow import borrow, keep
-from swarmlab.dynamics import step
-from swarmlab.fitness import tick
-from swarmlab.sensors import init as sensor_init
-from swarmlab.sensors import sense
-from swarmlab.world import collide
-from swarmlab.world import init as world_init
+from swarmlab.core.borrow import borrow, keep
+from swarmlab.components.dynamics import step
+from swarmlab.components.fitness import tick
+from swarmlab.components.sensors import init as sensor_init, sense
+from swarmlab.components.world import collide, init as world_init
 
 MILLER = np.array([[0.8, 0.5, 0.85, 0.4]])
 PARTS = ("controller", "dynamics", "collisions", "sensing", "fitness")
@@ -52,7 +50,7 @@ def make_profiled(act, init):
         own_state = init(controller_p, 0, n)
         own_world = world_init(world_p, n)  # the collisions' neighbour list, kept across ticks
         own_sensor = sensor_init(sensor_p, n)  # the sensor's cell lists, kept across ticks
-        # borrowed views, as the kernel passes them (swarmlab.borrow)
+        # borrowed views, as the kernel passes them (swarmlab.core.borrow)
         x, y, heading, hx, hy, v, w, reading, sx, sy, out, memory, state, world_state, sensor_state = borrow(
             own + (own_memory, own_state, own_world, own_sensor))
         for t in range(ticks):
@@ -87,22 +85,22 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--snn", help="a TENNlab network JSON for the SNN controller")
     args = ap.parse_args()
-    from swarmlab.assembly import episode_for
+    from swarmlab.core.assembly import episode_for
 
     numba.set_num_threads(1)
     n = args.agents
     overrides = [f"world.n_agents={n}", f"world.arena_size={1.2 * math.sqrt(n / 10)}"]
     if args.snn:
-        from swarmlab.controllers import snn
-        from swarmlab.decoders import decode
-        from swarmlab.encoders import encode
+        from swarmlab.components.controllers import snn
+        from swarmlab.components.decoders import decode
+        from swarmlab.components.encoders import encode
         from swarmlab.snn.network import Network
 
         ep = episode_for(overrides + ["controller=snn"])
         genomes = [Network.load(args.snn)]
         act, init = snn.make_act(encode, decode), snn.init
     else:
-        from swarmlab.controllers import symbolic
+        from swarmlab.components.controllers import symbolic
 
         ep = episode_for(overrides)
         genomes = MILLER

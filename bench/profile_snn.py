@@ -43,7 +43,7 @@ def main() -> None:
     args = ap.parse_args()
     from bench_snn_episode import network_path
 
-    from swarmlab.assembly import episode_for
+    from swarmlab.core.assembly import episode_for
     from swarmlab.snn.lockstep import FIXED_LANES
     from swarmlab.snn.network import Network
 

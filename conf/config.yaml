@@ -25,13 +25,13 @@ verbose: false  # true: let third-party INFO lines through
 hydra:
   callbacks:
     quiet:  # third-party INFO lines off the terminal unless verbose=true
-      _target_: swarmlab.terminal.Quiet
+      _target_: swarmlab.run.terminal.Quiet
     warm_kernels:  # compile the episode kernel once before parallel jobs load it
-      _target_: swarmlab.sweep.WarmKernels
+      _target_: swarmlab.run.sweep.WarmKernels
     mlflow_sweep:  # one MLflow parent run per sweep, created before the jobs start
-      _target_: swarmlab.tracking.SweepCallback
+      _target_: swarmlab.run.tracking.SweepCallback
     sweep_summary:  # one line per job at the end of a sweep
-      _target_: swarmlab.terminal.SweepSummary
+      _target_: swarmlab.run.terminal.SweepSummary
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${controller.name}_${optimizer.name}_s${seed}
   sweep:

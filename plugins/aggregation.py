@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Fitness
-from swarmlab.errors import check
-from swarmlab.registry import fitnesses
+from swarmlab.core.contracts import Fitness
+from swarmlab.core.errors import check
+from swarmlab.core.registry import fitnesses
 
 
 @dataclass

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Encoder
-from swarmlab.errors import check
-from swarmlab.registry import encoders
+from swarmlab.core.contracts import Encoder
+from swarmlab.core.errors import check
+from swarmlab.core.registry import encoders
 from swarmlab.snn.processor import MAX_INPUT_OFFSET
 
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Sensor
-from swarmlab.errors import check
-from swarmlab.registry import sensors
-from swarmlab.sensors import sees
+from swarmlab.core.contracts import Sensor
+from swarmlab.core.errors import check
+from swarmlab.core.registry import sensors
+from swarmlab.components.sensors import sees
 
 
 @dataclass

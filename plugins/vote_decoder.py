@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Decoder
-from swarmlab.errors import check, is_number
-from swarmlab.registry import decoders
+from swarmlab.core.contracts import Decoder
+from swarmlab.core.errors import check, is_number
+from swarmlab.core.registry import decoders
 
 
 @dataclass

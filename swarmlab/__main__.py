@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from swarmlab.errors import ConfigError
+from swarmlab.core.errors import ConfigError
 
 # Hydra's own flags that take no overrides to validate (help, completion, info)
 PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--shell-completion", "-sc")
@@ -60,14 +60,14 @@ def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:
 def check_writable(key: str, directory: Path) -> None:
     """The run's output directory must be creatable: fail before Hydra writes anything.
     Nothing is created (probe directories made and removed again race with parallel runs)."""
-    from swarmlab.validate import check_creatable
+    from swarmlab.run.validate import check_creatable
 
     check_creatable(key, directory, "output directory")
 
 
 def _choices_error(group: str, value: str, loader) -> ConfigError | None:
     """An unknown option of a config group, named in one line with what is available."""
-    from swarmlab import registry
+    from swarmlab.core import registry
 
     options = set(loader.get_group_options(group))
     if group in registry.REGISTRIES:
@@ -142,7 +142,8 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
 
 def validate_job(cfg) -> None:
     """Everything about one job's composed config that can be checked without compute."""
-    from swarmlab import assembly, validate
+    from swarmlab.core import assembly
+    from swarmlab.run import validate
 
     validate.preflight(cfg)
     assembly.check_episode(assembly.component_configs(cfg))
@@ -153,7 +154,7 @@ def check_choices(argv: list[str]) -> None:
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from swarmlab.paths import conf_dir
+    from swarmlab.core.paths import conf_dir
 
     overrides, _, _ = split_argv(argv)
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
@@ -167,7 +168,7 @@ def precompose(argv: list[str]) -> None:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
-    from swarmlab.paths import conf_dir
+    from swarmlab.core.paths import conf_dir
 
     overrides, multirun, skip = split_argv(argv)
     if skip:
@@ -233,7 +234,7 @@ def with_resume(argv: list[str]) -> list[str]:
 def _task(cfg) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    from swarmlab import experiment
+    from swarmlab.run import experiment
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
@@ -252,8 +253,8 @@ def main(argv: list[str] | None = None) -> None:
 
     argv = sys.argv[1:] if argv is None else argv
     try:
-        from swarmlab.paths import conf_dir
-        from swarmlab.registry import load_components
+        from swarmlab.core.paths import conf_dir
+        from swarmlab.core.registry import load_components
 
         load_components()
         argv = with_resume(argv)

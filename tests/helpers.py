@@ -1,4 +1,4 @@
-from swarmlab import assembly
+from swarmlab.core import assembly
 
 
 def compose_cfg(overrides=()):

@@ -9,7 +9,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from swarmlab import animate, assembly
+from swarmlab.tools import animate
+from swarmlab.core import assembly
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +90,7 @@ def test_viewer_controls(snn):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from swarmlab.viewer import Viewer
+    from swarmlab.tools.viewer import Viewer
 
     _, _, rec = snn
     fig = Figure(figsize=animate.FIG_SIZE, dpi=50)
@@ -121,7 +122,7 @@ def test_viewer_controls(snn):
 
 
 def test_viewer_headless_renders_a_file(tmp_path, monkeypatch, capsys, shared_data_module):
-    from swarmlab import viewer
+    from swarmlab.tools import viewer
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -141,7 +142,7 @@ def test_animate_bad_input_one_line(tmp_path, capsys, shared_data_module):
         with pytest.raises(SystemExit) as e:
             animate.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
-        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.animate: error: "), err
+        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.tools.animate: error: "), err
 
 
 @pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")), reason="needs Xvfb and xdotool")
@@ -155,7 +156,7 @@ def test_viewer_in_a_real_window(tmp_path, shared_data_module):
         display = ":" + os.read(read, 16).decode().strip()
         env = {**os.environ, "DISPLAY": display, "MPLBACKEND": "TkAgg"}
         net = shared_data_module / "networks" / "authors_mill_7node.json"
-        view = subprocess.Popen([sys.executable, "-m", "swarmlab.viewer", f"genome={net}", "world.ticks=200",
+        view = subprocess.Popen([sys.executable, "-m", "swarmlab.tools.viewer", f"genome={net}", "world.ticks=200",
                                  "fitness.window=50"], env=env, cwd=tmp_path,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:

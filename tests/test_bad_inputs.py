@@ -21,8 +21,8 @@ import pytest
 
 import swarmlab.__main__ as cli_main
 from conftest import DATA, run_cli
-from swarmlab import validate
-from swarmlab.errors import ConfigError
+from swarmlab.run import validate
+from swarmlab.core.errors import ConfigError
 
 # the command line calls validate.preflight once the CLI is wired to it; until then the cases
 # only preflight catches are expected to reach Hydra (strict: one that passes anyway fails)
@@ -319,7 +319,7 @@ def test_command_line(argv, needle, fixture, tmp_path, monkeypatch, capsys, stub
 def _compose(overrides):
     from hydra import compose, initialize_config_dir
 
-    from swarmlab.paths import conf_dir
+    from swarmlab.core.paths import conf_dir
 
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         return compose("config", overrides=overrides, return_hydra_config=True)
@@ -346,7 +346,7 @@ def test_preflight_directly(argv, needle, fixture, tmp_path, monkeypatch):
     assert _listing(tmp_path) == before
 
 
-# ------------------------------------------------------------------------------------------ swarmlab.evaluate
+# ------------------------------------------------------------------------------------------ swarmlab.tools.evaluate
 def _write(tmp: Path, name: str, data) -> Path:
     p = tmp / name
     p.write_text(data if isinstance(data, str) else json.dumps(data))
@@ -447,7 +447,7 @@ EVAL_ARGS = [
 
 @pytest.mark.parametrize("name", sorted(EVAL_FILES))
 def test_evaluate_genome_files(name, tmp_path, capsys):
-    from swarmlab import evaluate
+    from swarmlab.tools import evaluate
 
     path = _eval_file(tmp_path, name)
     before = _listing(tmp_path)
@@ -459,7 +459,7 @@ def test_evaluate_genome_files(name, tmp_path, capsys):
 
 @pytest.mark.parametrize("args,needle", EVAL_ARGS, ids=lambda x: " ".join(x) if isinstance(x, list) else x)
 def test_evaluate_arguments(args, needle, tmp_path, capsys, monkeypatch):
-    from swarmlab import evaluate
+    from swarmlab.tools import evaluate
 
     monkeypatch.chdir(tmp_path)
     before = _listing(tmp_path)
@@ -469,7 +469,7 @@ def test_evaluate_arguments(args, needle, tmp_path, capsys, monkeypatch):
     assert _listing(tmp_path) == before
 
 
-# ------------------------------------------------------------------------------------------ swarmlab.plots
+# ------------------------------------------------------------------------------------------ swarmlab.tools.plots
 def _run_dir(tmp: Path, history: str | bytes | None, config: str | None = None, genome: str | None = None) -> Path:
     d = tmp / "run"
     d.mkdir()
@@ -506,14 +506,14 @@ PLOTS = {
 
 @pytest.mark.parametrize("name", sorted(PLOTS))
 def test_plots_on_corrupt_run_directories(name, tmp_path, capsys):
-    from swarmlab import plots
+    from swarmlab.tools import plots
 
     history, config, genome, needle = PLOTS[name]
     d = _run_dir(tmp_path, history, config, genome)
     if genome is not None and config is None:  # a genome only matters with the run's config beside it
         from omegaconf import OmegaConf
 
-        from swarmlab.assembly import compose
+        from swarmlab.core.assembly import compose
 
         (d / ".hydra").mkdir()
         OmegaConf.save(compose(["world.ticks=60", "fitness.window=30"]), d / ".hydra" / "config.yaml")
@@ -525,7 +525,7 @@ def test_plots_on_corrupt_run_directories(name, tmp_path, capsys):
 
 @pytest.mark.parametrize("argv", [[], ["a", "b"], ["--help-me"]], ids=["none", "two", "flag"])
 def test_plots_usage(argv, capsys):
-    from swarmlab import plots
+    from swarmlab.tools import plots
 
     code, err = _call(plots.main, argv, capsys)
     _one_line(code, err, "RUN_DIR")
@@ -536,11 +536,11 @@ PLUGINS = {
     "missing_folder": (None, "$SWARMLAB_PLUGINS"),
     "syntax_error": ("def broken(:\n", "bad_plugin.py"),
     "raises_on_import": ("raise RuntimeError('boom')\n", "bad_plugin.py"),
-    "taken_name": ("from dataclasses import dataclass\nfrom swarmlab.registry import fitnesses\n"
+    "taken_name": ("from dataclasses import dataclass\nfrom swarmlab.core.registry import fitnesses\n"
                    "@dataclass\nclass C:\n    name: str = 'circliness'\n"
                    "@fitnesses.register('circliness', C)\nclass F:\n    kernel_module = __name__\n"
                    "    n_features = 1\n", "circliness"),
-    "missing_kernel": ("from dataclasses import dataclass\nfrom swarmlab.registry import fitnesses\n"
+    "missing_kernel": ("from dataclasses import dataclass\nfrom swarmlab.core.registry import fitnesses\n"
                        "@dataclass\nclass C:\n    name: str = 'nokernel'\n"
                        "@fitnesses.register('nokernel', C)\nclass F:\n    kernel_module = __name__\n"
                        "    n_features = 1\n    def reduce(self, s):\n        return s\n", "tick"),

@@ -1,4 +1,4 @@
-"""Borrowed views (swarmlab.borrow): the same memory without a reference count."""
+"""Borrowed views (swarmlab.core.borrow): the same memory without a reference count."""
 import numpy as np
 import pytest
 from llvmlite import ir
@@ -6,7 +6,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 from numba.typed import List
 
-from swarmlab.borrow import borrow, borrow_item, keep
+from swarmlab.core.borrow import borrow, borrow_item, keep
 
 
 @intrinsic
@@ -125,7 +125,7 @@ def test_int32_shifts_are_int32_instructions():
     """shl32 / ashr32 shift as int32 does (wrapping left, sign-filling right) and take only int32."""
     import numba as nb
 
-    from swarmlab.borrow import ashr32, shl32
+    from swarmlab.core.borrow import ashr32, shl32
 
     @nb.njit
     def shifts(xs, s):

@@ -31,7 +31,7 @@ def test_main_job_smoke_and_evaluate(tmp_path):
 
     out = tmp_path / "eval.json"
     r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=5", f"output={out}"], cwd=tmp_path,
-                module="swarmlab.evaluate")
+                module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
     assert ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["scores"]) == 5
@@ -68,7 +68,7 @@ def test_bad_input_one_line_nonzero_no_summary(tmp_path, args, needle):
 
 
 def test_missing_genome_file(tmp_path):
-    r = run_cli([f"genome={tmp_path / 'nope.json'}"], cwd=tmp_path, module="swarmlab.evaluate")
+    r = run_cli([f"genome={tmp_path / 'nope.json'}"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     assert r.returncode != 0
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "nope.json" in lines[0] and "not found" in lines[0]

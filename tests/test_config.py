@@ -4,10 +4,10 @@ from pathlib import Path
 import pytest
 
 from helpers import compose_cfg
-from swarmlab import assembly, registry
+from swarmlab.core import assembly, registry
 from swarmlab.__main__ import precompose
-from swarmlab.errors import ConfigError
-from swarmlab.paths import conf_dir
+from swarmlab.core.errors import ConfigError
+from swarmlab.core.paths import conf_dir
 
 
 def all_options():

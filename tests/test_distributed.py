@@ -6,7 +6,7 @@ import pytest
 
 from conftest import run_cli
 from helpers import episode_for
-from swarmlab import registry
+from swarmlab.core import registry
 
 distributed = pytest.importorskip("distributed")
 

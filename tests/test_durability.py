@@ -7,9 +7,9 @@ import stat
 import pytest
 
 from helpers import compose_cfg
-from swarmlab import experiment, rundir
-from swarmlab.errors import ConfigError
-from swarmlab.files import LineLog, atomic_write_json
+from swarmlab.run import experiment, rundir
+from swarmlab.core.errors import ConfigError
+from swarmlab.core.files import LineLog, atomic_write_json
 
 TINY = ["optimizer.popsize=6", "world.ticks=60", "fitness.window=30", "progress=false", "figures=false",
         "logger=none", "checkpoint_every=1"]

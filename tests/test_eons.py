@@ -6,8 +6,8 @@ import pickle
 import numpy as np
 import pytest
 
-from swarmlab.errors import ConfigError
-from swarmlab.optimizers.eons import (
+from swarmlab.core.errors import ConfigError
+from swarmlab.components.optimizers.eons import (
     EONS,
     EONSConfig,
     crossover,
@@ -66,7 +66,7 @@ def test_defaults_are_the_papers_values(shared_data):
 
 def test_yaml_option_composes_to_the_defaults():
     from helpers import compose_cfg
-    from swarmlab import assembly
+    from swarmlab.core import assembly
 
     a = assembly.component_configs(compose_cfg(["optimizer=eons"]))["optimizer"]
     b = assembly.component_configs(compose_cfg(["optimizer=eons_paper"]))["optimizer"]

@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from swarmlab.errors import ConfigError
-from swarmlab.optimizers.eons import (
+from swarmlab.core.errors import ConfigError
+from swarmlab.components.optimizers.eons import (
     EONS,
     EONSConfig,
     mutate,
@@ -20,7 +20,7 @@ from swarmlab.optimizers.eons import (
     structure_key,
 )
 from swarmlab.snn.network import Network
-from swarmlab.spawns import epoch_spawns
+from swarmlab.run.spawns import epoch_spawns
 
 TEMPLATE = Network.template(2, 4)
 
@@ -32,8 +32,8 @@ PAPER_SNN_SEED1_BEST = [0.08958302886806624, 0.158046682543164, 0.15804668254316
 
 
 def test_paper_snn_first_epochs_unchanged(tmp_path):
-    from swarmlab.assembly import compose
-    from swarmlab.experiment import Experiment
+    from swarmlab.core.assembly import compose
+    from swarmlab.run.experiment import Experiment
 
     cfg = compose(["experiment=paper_snn", "seed=1", "epochs=10", "logger=none", "figures=false",
                    "progress=false"])
@@ -167,8 +167,8 @@ def test_epoch_spawns():
 
 
 def test_experiment_trains_on_the_epoch_spawns(tmp_path):
-    from swarmlab.assembly import compose
-    from swarmlab.experiment import Experiment
+    from swarmlab.core.assembly import compose
+    from swarmlab.run.experiment import Experiment
 
     cfg = compose(["seed=3", "epochs=2", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
                    "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]",
@@ -190,9 +190,9 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
 def test_racing_rescores_the_best_on_more_spawns(tmp_path):
     """race_top=3, race_spawns=2: the 3 best of the epoch get the mean over 1 + 2 spawns, the rest keep
     their training score; the episode count is the honest total."""
-    from swarmlab import registry
-    from swarmlab.assembly import build_episode, component_configs, compose
-    from swarmlab.spawns import race_spawns, score_epoch
+    from swarmlab.core import registry
+    from swarmlab.core.assembly import build_episode, component_configs, compose
+    from swarmlab.run.spawns import race_spawns, score_epoch
 
     cfg = compose(["seed=4", "logger=none", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20",
                    "race_top=3", "race_spawns=2"])
@@ -232,8 +232,8 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
 
 
 def test_fixed_racing_spawns_stay_the_same():
-    from swarmlab.assembly import compose
-    from swarmlab.spawns import race_spawns, score_epoch
+    from swarmlab.core.assembly import compose
+    from swarmlab.run.spawns import race_spawns, score_epoch
 
     class Spy:
         def __init__(self):
@@ -286,8 +286,8 @@ def test_param_steps_move_a_property_a_little():
 def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, episodes):
     import json
 
-    from swarmlab.assembly import compose
-    from swarmlab.experiment import Experiment
+    from swarmlab.core.assembly import compose
+    from swarmlab.run.experiment import Experiment
 
     cfg = compose(["seed=2", "epochs=50", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
                    "world.ticks=20", "fitness.window=10", "eval_seeds=0", f"max_episodes={budget}", *extra])
@@ -304,8 +304,8 @@ def test_history_keeps_plain_scores_when_racing(tmp_path):
     racing, so they equal a run without it), plus how many were raced and their best mean."""
     import json
 
-    from swarmlab.assembly import compose
-    from swarmlab.experiment import Experiment
+    from swarmlab.core.assembly import compose
+    from swarmlab.run.experiment import Experiment
 
     common = ["seed=4", "epochs=1", "logger=none", "figures=false", "progress=false", "optimizer.popsize=6",
               "world.ticks=40", "fitness.window=20", "eval_seeds=0"]

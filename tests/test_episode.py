@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from helpers import episode_for
-from swarmlab import registry
-from swarmlab.evaluators import JoblibConfig, JoblibEvaluator
+from swarmlab.core import registry
+from swarmlab.components.evaluators import JoblibConfig, JoblibEvaluator
 
 
 def test_controller_acts_on_previous_tick_reading():
@@ -63,7 +63,7 @@ def test_rounding_is_switchable():
 
 
 def test_episode_groups():
-    from swarmlab.episode import episode_groups
+    from swarmlab.core.episode import episode_groups
 
     assert episode_groups(np.array([0, 0, 0, 0, 0, 1, 1, 2]), 2).tolist() == [0, 2, 4, 5, 7, 8]
     assert episode_groups(np.array([3, 3, 3]), 8).tolist() == [0, 3]
@@ -79,13 +79,14 @@ def test_episodes_side_by_side_equal_one_per_task(overrides):
     agents); every series, score and recorded trajectory equals one episode per task, also with
     sensor noise (keyed by each episode's spawn), on the grid paths with sensor memory (n = 64)
     and in uneven groups."""
-    from swarmlab.controllers.snn import SNNController
+    from swarmlab.components.controllers.snn import SNNController
     from swarmlab.snn.network import Network
 
     ep, _ = episode_for(["controller=snn", "world.ticks=150", "fitness.window=100", *overrides])
     assert ep.episodes_together == SNNController.lanes // ep.world.n_agents  # 16 of 10 robots, 2 of 64
-    nets = [Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_7node.json")),
-            Network.load(registry.__file__.replace("registry.py", "data/networks/authors_mill_52node.json"))]
+    from swarmlab.core.paths import shipped_networks
+
+    nets = [Network.load(shipped_networks()[name]) for name in ("authors_mill_7node", "authors_mill_52node")]
     seeds = [0, 4, 9, 2, 7, 12, 3, 15, 1, 8, 21, 5, 6, 30, 11, 14, 19]  # a full group (the lane count's own loop) and one more
     alone_eps = ep.episodes_together
     ep.episodes_together = 1
@@ -113,8 +114,8 @@ def test_fitness_features_only_where_the_fitness_reads_them():
 
 
 def test_fitness_without_first_tick_reads_every_tick_and_a_bad_one_is_refused():
-    from swarmlab.episode import Episode
-    from swarmlab.errors import ConfigError
+    from swarmlab.core.episode import Episode
+    from swarmlab.core.errors import ConfigError
 
     ep, _ = episode_for(["world.ticks=50", "fitness.window=20"])
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cli
-from swarmlab.world import PlaneWorld, WorldConfig, resolve_collisions
+from swarmlab.components.world import PlaneWorld, WorldConfig, resolve_collisions
 
 SOURCES = ROOT / "tests" / "data" / "extension_plugins"
 TINY = ["world.ticks=60", "epochs=1", "logger=none", "figures=false", "progress=false", "evaluator.threads=1"]
@@ -72,7 +72,7 @@ def test_stateful_world_keeps_one_state_per_episode(tmp_path):
     net = forward_network(tmp_path / "forward.json")
     out = tmp_path / "snn.json"
     swarmlab(tmp_path, d, [f"genome={net}", "seeds=3", "first_seed=0", "world=counting_ring", "dynamics=still",
-                           "fitness=mean_radius", f"output={out}"], module="swarmlab.evaluate")
+                           "fitness=mean_radius", f"output={out}"], module="swarmlab.tools.evaluate")
     assert json.loads(out.read_text())["scores"] == pytest.approx([counted_ring_score()] * 3, rel=1e-12)
 
 
@@ -90,7 +90,7 @@ def test_fitness_plugin_scores(tmp_path):
     genome.write_text(json.dumps({"genome": [0.5, 0.5, 0.5, 0.5]}))
     out = tmp_path / "ev.json"
     swarmlab(tmp_path, d, [f"genome={genome}", "seeds=1", "first_seed=0", "fitness=mean_radius", "world.ticks=60",
-                           f"output={out}"], module="swarmlab.evaluate")
+                           f"output={out}"], module="swarmlab.tools.evaluate")
     ev = json.loads(out.read_text())
     assert ev["fitness"] == "mean_radius"
     assert ev["scores"] == pytest.approx([spawn_mean_radius()], rel=1e-12)
@@ -107,7 +107,7 @@ def test_sensor_plugin_drives_the_controller(tmp_path):
     for sensor in ("always", "binary_cone"):
         out = tmp_path / f"{sensor}.json"
         swarmlab(tmp_path, d, [f"genome={genome}", "seeds=1", "first_seed=0", "fitness=mean_radius",
-                               "world.ticks=60", f"sensor={sensor}", f"output={out}"], module="swarmlab.evaluate")
+                               "world.ticks=60", f"sensor={sensor}", f"output={out}"], module="swarmlab.tools.evaluate")
         scores[sensor] = json.loads(out.read_text())["scores"][0]
     pos, heading = PlaneWorld(WorldConfig()).spawn([0])
     step = 0.2 / 7.5
@@ -144,7 +144,7 @@ def test_encoder_and_decoder_plugins_run_in_the_snn(tmp_path, codec):
     for name, extra in (("plugin", codec), ("builtin", [])):
         out = tmp_path / f"{name}.json"
         swarmlab(tmp_path, d, [f"genome={net}", "seeds=1", "first_seed=0", "fitness=mean_radius", "world.ticks=60",
-                               *extra, f"output={out}"], module="swarmlab.evaluate")
+                               *extra, f"output={out}"], module="swarmlab.tools.evaluate")
         scores[name] = json.loads(out.read_text())["scores"][0]
     # the plugin stops every robot (no input spikes / no motion decoded); the built-ins let them drive
     assert scores["plugin"] == pytest.approx(spawn_mean_radius(), rel=1e-12)

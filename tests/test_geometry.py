@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from swarmlab import dynamics, fitness, sensors, world
-from swarmlab.fitness import Circliness, CirclinessConfig
-from swarmlab.sensors import BinaryCone, BinaryConeConfig
+from swarmlab.components import dynamics, fitness, sensors, world
+from swarmlab.components.fitness import Circliness, CirclinessConfig
+from swarmlab.components.sensors import BinaryCone, BinaryConeConfig
 
 R = 0.075
 

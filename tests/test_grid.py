@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from numba import njit
 
-from swarmlab import grid, sensors, world
-from swarmlab.sensors import BinaryCone, BinaryConeConfig, sees
-from swarmlab.world import PlaneWorld, WorldConfig
+from swarmlab.components import grid, sensors, world
+from swarmlab.components.sensors import BinaryCone, BinaryConeConfig, sees
+from swarmlab.components.world import PlaneWorld, WorldConfig
 
 R = 0.075
 

@@ -12,7 +12,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from swarmlab.assembly import build_episode, component_configs, compose
+from swarmlab.core.assembly import build_episode, component_configs, compose
 from swarmlab.snn.lockstep import lockstep_cycles, lockstep_spike, new_lockstep
 from swarmlab.snn.network import CaspianParams, Network
 from swarmlab.snn.processor import (
@@ -22,7 +22,7 @@ from swarmlab.snn.processor import (
     new_state,
     run_cycles,
 )
-from swarmlab.spawns import ScoreCache
+from swarmlab.run.spawns import ScoreCache
 
 DATA = Path(__file__).resolve().parents[1] / "swarmlab" / "data" / "networks"
 

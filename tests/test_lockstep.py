@@ -269,9 +269,9 @@ def test_table_spikes_equal_agent_by_agent_spikes():
 def test_kernels_are_compiled_without_overlap_checks():
     """This numba takes the noalias mark, and the lockstep loops and the episode's physics carry
     it (a numba without the flag would give the same results, slower: this test says so)."""
-    from swarmlab import dynamics, fitness, grid, sensors, world
-    from swarmlab.borrow import NOALIAS
-    from swarmlab.controllers import symbolic
+    from swarmlab.components import dynamics, fitness, grid, sensors, world
+    from swarmlab.core.borrow import NOALIAS
+    from swarmlab.components.controllers import symbolic
     from swarmlab.snn import lockstep
 
     assert NOALIAS == {"noalias": True}
@@ -311,8 +311,8 @@ def test_int32_leak_is_caspians_lump_leak():
 
 def test_what_the_int32_ring_cannot_hold_is_refused():
     """Networks, spikes and runs beyond the int32 encoding's bounds raise instead of wrapping."""
-    from swarmlab.assembly import episode_for
-    from swarmlab.errors import ConfigError
+    from swarmlab.core.assembly import episode_for
+    from swarmlab.core.errors import ConfigError
     from swarmlab.snn import lockstep
 
     heavy = Network.template(2, 4, CaspianParams(max_weight=10**6))
@@ -344,7 +344,7 @@ def test_what_the_int32_ring_cannot_hold_is_refused():
 
 
 def test_lane_loops_are_compiled_512_bits_wide():
-    """The lockstep cycle kernel carries LLVM's 512-bit vector width (swarmlab.borrow.wide_vectors),
+    """The lockstep cycle kernel carries LLVM's 512-bit vector width (swarmlab.core.borrow.wide_vectors),
     and on a CPU with AVX-512 its loops use the 512-bit registers (LLVM's default there is 256)."""
     import llvmlite.binding as llvm
 

@@ -16,7 +16,7 @@ def test_wheel_ships_the_config_tree(tmp_path):
     zipfile.ZipFile(wheel).extractall(site)
     assert (site / "swarmlab" / "conf" / "config.yaml").is_file()
     env = dict(os.environ, PYTHONPATH=str(site))
-    r = subprocess.run([sys.executable, "-c", "import swarmlab.paths as p; print(p.conf_dir())"], cwd=tmp_path,
+    r = subprocess.run([sys.executable, "-c", "import swarmlab.core.paths as p; print(p.conf_dir())"], cwd=tmp_path,
                        capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == str(site / "swarmlab" / "conf")
@@ -26,6 +26,6 @@ def test_wheel_ships_the_config_tree(tmp_path):
     # the authors' networks ship inside the wheel and run by their short name
     assert (site / "swarmlab" / "data" / "networks" / "authors_mill_7node.json").is_file()
     assert (site / "swarmlab" / "data" / "eons_paper_params.json").is_file()
-    r = subprocess.run([sys.executable, "-c", "from swarmlab.paths import genome_path as g; print(g('authors_mill_52node'))"],
+    r = subprocess.run([sys.executable, "-c", "from swarmlab.core.paths import genome_path as g; print(g('authors_mill_52node'))"],
                        cwd=tmp_path, capture_output=True, text=True, env=env)
     assert r.returncode == 0 and r.stdout.strip() == str(site / "swarmlab" / "data" / "networks" / "authors_mill_52node.json")

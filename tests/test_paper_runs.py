@@ -13,7 +13,7 @@ def test_full_cmaes_run_mills_and_generalises(tmp_path):
     run = next(tmp_path.glob("outputs/runs/*/*/summary.json")).parent
     summary = json.loads((run / "summary.json").read_text())
     assert summary["best_fitness"] >= 0.97, summary
-    r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=100"], cwd=tmp_path, module="swarmlab.evaluate")
+    r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=100"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads((run / "evaluation_best_genome_100.json").read_text())
     assert len(ev["scores"]) == 100

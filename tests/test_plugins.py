@@ -18,8 +18,8 @@ import rate_encoder  # noqa: E402
 import two_zone  # noqa: E402
 import vote_decoder  # noqa: E402
 
-from swarmlab import assembly  # noqa: E402
-from swarmlab.errors import ConfigError  # noqa: E402
+from swarmlab.core import assembly  # noqa: E402
+from swarmlab.core.errors import ConfigError  # noqa: E402
 
 R = 0.075
 
@@ -153,8 +153,8 @@ def _bad_plugin(tmp_path, name, source):
 
 GOOD_FITNESS = '''
     from dataclasses import dataclass
-    from swarmlab.contracts import Fitness
-    from swarmlab.registry import fitnesses
+    from swarmlab.core.contracts import Fitness
+    from swarmlab.core.registry import fitnesses
 
     @dataclass
     class C:
@@ -173,8 +173,8 @@ GOOD_FITNESS = '''
 STATEFUL_WORLD_WITHOUT_INIT = '''
     from dataclasses import dataclass
     from numba import njit
-    from swarmlab.contracts import World
-    from swarmlab.registry import worlds
+    from swarmlab.core.contracts import World
+    from swarmlab.core.registry import worlds
 
     @dataclass
     class C:
@@ -288,13 +288,13 @@ def test_evaluate_and_plots_on_a_plugin_run(tmp_path):
                          (["fitness=aggregation", "fitness.window=30"], "aggregation")):
         out = tmp_path / f"ev_{label}.json"
         r = run_cli([f"genome={genome}", "seeds=2", f"output={out}", *extra], cwd=tmp_path, env=env,
-                    module="swarmlab.evaluate")
+                    module="swarmlab.tools.evaluate")
         assert r.returncode == 0, r.stderr[-2000:]
         ev = json.loads(out.read_text())
         assert ev["fitness"] == label and label in r.stdout and len(ev["scores"]) == 2
-    r = run_cli([f"genome={genome}", "seeds=2", "controller=snn"], cwd=tmp_path, env=env, module="swarmlab.evaluate")
+    r = run_cli([f"genome={genome}", "seeds=2", "controller=snn"], cwd=tmp_path, env=env, module="swarmlab.tools.evaluate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "best_genome.json" in lines[0]
-    r = run_cli([str(run)], cwd=tmp_path, env=env, module="swarmlab.plots")
+    r = run_cli([str(run)], cwd=tmp_path, env=env, module="swarmlab.tools.plots")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (run / "figures" / "episode.png").is_file() and (run / "figures" / "fitness.png").is_file()

@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from swarmlab import assembly, experiment, report
-from swarmlab.naming import overrides_hash, run_name
+from swarmlab.core import assembly
+from swarmlab.run import experiment
+from swarmlab.tools import report
+from swarmlab.run.naming import overrides_hash, run_name
 
 TINY = ["world.ticks=100", "fitness.window=50", "logger=none", "progress=false", "figures=false", "eval_seeds=6"]
 PIPELINES = {
@@ -162,11 +164,11 @@ def test_report_bad_input_one_line(tmp_path, capsys):
         with pytest.raises(SystemExit) as e:
             report.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
-        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.report: error: "), err
+        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.tools.report: error: "), err
 
 
 def test_per_run_figures(sweep):
-    from swarmlab import plots
+    from swarmlab.tools import plots
 
     _, dirs = sweep
     run = assembly.load_run(dirs[2])  # an SNN run
@@ -201,7 +203,7 @@ def test_run_names_say_what_a_run_is():
 
 
 def test_evaluate_names_never_collide_and_data_folders_stay_clean(sweep, tmp_path, monkeypatch):
-    from swarmlab import evaluate
+    from swarmlab.tools import evaluate
 
     _, dirs = sweep
     snn = dirs[2]

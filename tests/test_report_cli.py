@@ -34,7 +34,7 @@ def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
         assert 0 <= child.data.metrics["heldout_mean"] <= 1
         assert "heldout_4.json" in {a.path for a in c.list_artifacts(child.info.run_id)}
 
-    r = run_cli([f"parent={parent.info.run_id}", "out=outputs/report"], cwd=tmp_path, module="swarmlab.report",
+    r = run_cli([f"parent={parent.info.run_id}", "out=outputs/report"], cwd=tmp_path, module="swarmlab.tools.report",
                 timeout=600)
     assert r.returncode == 0, r.stderr
     assert "| symbolic-cmaes | 2 |" in r.stdout
@@ -42,7 +42,7 @@ def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
     assert {"report/best_fitness.png", "report/heldout.png", "report/comparison.md", "report/comparison.csv"} <= logged
 
     run_dir = next(tmp_path.glob("outputs/sweeps/*/*/0_*"))
-    r = run_cli([f"genome={run_dir / 'best_genome.json'}", "seeds=3"], cwd=tmp_path, module="swarmlab.evaluate")
+    r = run_cli([f"genome={run_dir / 'best_genome.json'}", "seeds=3"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     assert json.loads((run_dir / "evaluation_best_genome_3.json").read_text())["seeds"] == [1, 2, 3]
     (child,) = [x for x in children if x.data.tags["run_dir"] == str(run_dir.resolve())]

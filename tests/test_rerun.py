@@ -11,7 +11,7 @@ import time
 import pytest
 
 from conftest import run_cli
-from swarmlab import rundir
+from swarmlab.run import rundir
 
 TINY = ["optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false", "figures=false", "seed=1"]
 VOLATILE = {"sim_seconds", "opt_seconds", "epoch_seconds", "wall_seconds"}

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 
-from swarmlab import registry
-from swarmlab.assembly import build_episode, component_configs, compose
-from swarmlab.experiment import Experiment
-from swarmlab.spawns import ScoreCache
+from swarmlab.core import registry
+from swarmlab.core.assembly import build_episode, component_configs, compose
+from swarmlab.run.experiment import Experiment
+from swarmlab.run.spawns import ScoreCache
 
 SHORT = ["world.ticks=40", "fitness.window=20"]
 
@@ -108,8 +108,8 @@ def test_network_key_is_the_kernel_parameters_equality():
     """The SNN controller's cheap key (read off the live graph) is equal for two networks exactly
     when their kernel parameters are: EONS networks, their mutants (many differ only in dead parts),
     renumbered twins and leak-disabled copies."""
-    from swarmlab.contracts import Controller
-    from swarmlab.optimizers.eons import EONSConfig, mutate, random_network
+    from swarmlab.core.contracts import Controller
+    from swarmlab.components.optimizers.eons import EONSConfig, mutate, random_network
     from swarmlab.snn.network import CaspianParams
 
     episode, _ = _setup(["controller=snn", "optimizer=eons"])

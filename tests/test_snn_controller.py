@@ -6,7 +6,7 @@ import pytest
 
 from conftest import run_cli
 from helpers import episode_for
-from swarmlab.decoders import RateConfig, RateDecoder
+from swarmlab.components.decoders import RateConfig, RateDecoder
 from swarmlab.snn.network import Network
 from swarmlab.snn.processor import Processor
 
@@ -71,7 +71,7 @@ def test_population_of_networks_in_one_batch(seven, shared_data):
 def test_evaluate_replays_a_tennlab_network(tmp_path):
     out = tmp_path / "ev.json"  # the authors' network, by its short name (it ships with the package)
     r = run_cli(["genome=authors_mill_7node", "seeds=3", "controller.pre=5",
-                 f"output={out}"], cwd=tmp_path, module="swarmlab.evaluate")
+                 f"output={out}"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
     assert ev["controller"] == "snn" and min(ev["scores"]) > 0.95
@@ -82,7 +82,7 @@ def test_malformed_network_one_line(tmp_path, shared_data):
     data["Edges"][0]["to"] = 99
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data))
-    r = run_cli([f"genome={bad}", "seeds=2"], cwd=tmp_path, module="swarmlab.evaluate")
+    r = run_cli([f"genome={bad}", "seeds=2"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "bad.json" in lines[0] and "99" in lines[0]
 
@@ -90,7 +90,7 @@ def test_malformed_network_one_line(tmp_path, shared_data):
 @pytest.mark.parametrize("pre", [3, 5])
 def test_episode_equals_caspyan_driven_episode(seven, pre):
     pytest.importorskip("casPYan")
-    from swarmlab.oracles import caspyan_episode
+    from oracles import caspyan_episode
 
     ep, _ = episode_for(["controller=snn", f"controller.pre={pre}", "world.ticks=150", "fitness.window=100"])
     ours = ep.run([seven], spawn_seeds=[2]).scores[0, 0]
@@ -102,9 +102,9 @@ def test_encoding_per_reading_value_equals_encoding_per_agent(seven):
     """`act` encodes once per reading value when the sensor has few values and agent by agent
     otherwise (misc[6] = n_values): the controls are the same, tick for tick, and a reading
     outside the sensor's values fails the same way on both paths."""
-    from swarmlab.controllers import snn
-    from swarmlab.decoders import decode
-    from swarmlab.encoders import encode
+    from swarmlab.components.controllers import snn
+    from swarmlab.components.decoders import decode
+    from swarmlab.components.encoders import encode
 
     ep, _ = episode_for(["controller=snn"])
     act = snn.make_act(encode, decode)

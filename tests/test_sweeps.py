@@ -96,8 +96,8 @@ def test_a_crashed_sweep_leaves_no_run_running(tmp_path):
     (plugins / "boom.py").write_text('''
 from dataclasses import dataclass
 from numba import njit
-from swarmlab.contracts import Fitness
-from swarmlab.registry import fitnesses
+from swarmlab.core.contracts import Fitness
+from swarmlab.core.registry import fitnesses
 
 @dataclass
 class BoomConfig:

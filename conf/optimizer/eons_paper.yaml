@@ -26,7 +26,7 @@ net_mutations: {}
 edge_mutations: {Weight: 0.65, Delay: 0.35}
 penalty: [1.0e-7, 1.0e-7]  # per neuron, per synapse
 num_best: 4
-# not in the paper's config (see swarmlab/optimizers/eons.py)
+# not in the paper's config (see swarmlab/components/optimizers/eons.py)
 node_param_rate: 1.0
 edge_param_rate: 1.0
 crossover: neat_split

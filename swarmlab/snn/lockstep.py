@@ -44,7 +44,7 @@ idx   field           dtype / shape       meaning
 
 njit entry points (no allocation in the last two; safe inside ``prange``; no array they write may
 share memory with another argument: the last two are marked noalias, ``lockstep_cycles`` in the
-loops it dispatches to, see ``swarmlab.borrow``):
+loops it dispatches to, see ``swarmlab.core.borrow``):
 ``new_lockstep(net, c, n_agents)``, ``lockstep_spike(net, c, st, a, input_index, offset, charge)``,
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
@@ -60,7 +60,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from swarmlab.borrow import NOALIAS, ashr32, shl32, wide_vectors
+from swarmlab.core.borrow import NOALIAS, ashr32, shl32, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
@@ -300,7 +300,7 @@ def _cycles_kernel(fixed_lanes):
 
     @nb.njit(cache=True, error_model="numpy", **NOALIAS)
     def cycles(net, c, st, n_cycles, counts, x86_wrap):
-        wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.borrow)
+        wide_vectors()  # the lane loops at 512 bits where the CPU has them (swarmlab.core.borrow)
         n_lanes = fixed_lanes if fixed_lanes else st.charge.shape[1]
         n_agents = fixed_lanes if fixed_lanes else counts.shape[1]
         counts[:, :] = 0

@@ -334,7 +334,7 @@ class Network:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write JSON atomically (a reader never sees a half-written file), with the usual permissions."""
-        from swarmlab.files import atomic_write_text
+        from swarmlab.core.files import atomic_write_text
 
         atomic_write_text(Path(path), json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n")
 

@@ -3,8 +3,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from swarmlab.contracts import Decoder, Encoder
-from swarmlab.registry import decoders, encoders
+from swarmlab.core.contracts import Decoder, Encoder
+from swarmlab.core.registry import decoders, encoders
 
 
 @dataclass

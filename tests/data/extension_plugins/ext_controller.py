@@ -4,8 +4,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Controller
-from swarmlab.registry import controllers
+from swarmlab.core.contracts import Controller
+from swarmlab.core.registry import controllers
 
 
 @dataclass

@@ -3,8 +3,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from swarmlab.contracts import Dynamics
-from swarmlab.registry import dynamics
+from swarmlab.core.contracts import Dynamics
+from swarmlab.core.registry import dynamics
 
 
 @dataclass

@@ -4,8 +4,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import Fitness
-from swarmlab.registry import fitnesses
+from swarmlab.core.contracts import Fitness
+from swarmlab.core.registry import fitnesses
 
 
 @dataclass

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmlab.contracts import Evaluator, Logger, Optimizer
-from swarmlab.registry import evaluators, loggers, optimizers
+from swarmlab.core.contracts import Evaluator, Logger, Optimizer
+from swarmlab.core.registry import evaluators, loggers, optimizers
 
 
 @dataclass

@@ -3,8 +3,8 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from swarmlab.contracts import Sensor
-from swarmlab.registry import sensors
+from swarmlab.core.contracts import Sensor
+from swarmlab.core.registry import sensors
 
 
 @dataclass

@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from swarmlab.contracts import World
-from swarmlab.registry import worlds
+from swarmlab.core.contracts import World
+from swarmlab.core.registry import worlds
 
 
 @dataclass

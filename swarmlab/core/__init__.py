@@ -1,0 +1,1 @@
+"""The core: registry, contracts, assembly, the compiled episode, config schema, errors."""

@@ -1,0 +1,167 @@
+"""One assembly path: config -> components -> compiled episode.
+
+Every entry point (the run, `swarmlab.tools.evaluate`, `swarmlab.tools.plots`, evaluator workers,
+the sweep callback, the benchmarks) builds its components here and nowhere else:
+
+- `compose(overrides)`: Hydra's composition of the config tree (built-in and plugin options);
+- `component_configs(cfg)`: the typed, validated dataclass config of every group;
+- `check_compatible(configs)`: an optimiser and a controller that take the same genomes;
+- `build_episode(configs)`: world, dynamics, sensor, encoder, decoder, controller and
+  fitness wired into one compiled `Episode`;
+- `episode_from_spec(spec)`: the same in a worker process, from a plain-dict spec;
+- `load_run(run_dir)`: a finished or interrupted run's config, episode and best genome.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from swarmlab.core import registry
+from swarmlab.core.episode import Episode
+from swarmlab.core.errors import ConfigError
+
+# the groups whose components make up the compiled episode (the rest drive the run)
+EPISODE_GROUPS = ("world", "dynamics", "sensor", "encoder", "decoder", "controller", "fitness")
+
+
+def compose(overrides=(), config_name: str = "config") -> DictConfig:
+    """The composed config for these overrides, exactly as `python -m swarmlab` sees it."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from swarmlab.core.paths import conf_dir
+
+    registry.load_components()  # built-ins and plugins (their options, their conf/ trees)
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return hydra_compose(config_name, overrides=list(overrides))
+
+
+def group_options(group: str) -> list[str]:
+    """Every option of a config group: registered components and YAML options, built-in and plugin."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from swarmlab.core.paths import conf_dir
+
+    registry.load_components()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        options = GlobalHydra.instance().config_loader().get_group_options(group)
+    return sorted(o for o in options if not o.startswith("base_"))
+
+
+def component_configs(cfg: DictConfig) -> dict[str, Any]:
+    """Typed (validated) dataclass config of every group; raises ConfigError naming the field."""
+    from swarmlab.core.config import SwarmlabConfig
+
+    SwarmlabConfig(seed=cfg.seed, epochs=cfg.epochs, checkpoint_every=cfg.checkpoint_every)
+    out = {}
+    for group in registry.GROUPS:
+        if group in cfg and cfg[group] is not None:
+            out[group] = registry.REGISTRIES[group].config_object(cfg[group])
+    return out
+
+
+def check_compatible(configs: dict[str, Any]) -> None:
+    """An optimiser evolves one kind of genome; the controller must take that kind."""
+    opt = registry.optimizers.entry(configs["optimizer"].name).cls
+    ctrl = registry.controllers.entry(configs["controller"].name).cls
+    if opt.genome_kind != ctrl.genome_kind:
+        raise ConfigError(
+            f"optimizer={configs['optimizer'].name}: evolves {opt.genome_kind} genomes, but "
+            f"controller={configs['controller'].name} takes {ctrl.genome_kind} genomes; "
+            f"pick a matching pair (symbolic+cmaes, snn+eons)"
+        )
+
+
+def build_components(configs: dict[str, Any]) -> dict[str, Any]:
+    """The episode's components, each built through its registry with its group's context."""
+    c: dict[str, Any] = {}
+    c["world"] = registry.worlds.build(configs["world"])
+    c["dynamics"] = registry.dynamics.build(configs["dynamics"])
+    c["sensor"] = registry.sensors.build(configs["sensor"], world=c["world"])
+    c["encoder"] = registry.encoders.build(configs["encoder"], sensor=c["sensor"])
+    c["decoder"] = registry.decoders.build(configs["decoder"], dynamics=c["dynamics"])
+    c["controller"] = registry.controllers.build(configs["controller"], dynamics=c["dynamics"], sensor=c["sensor"],
+                                                 encoder=c["encoder"], decoder=c["decoder"])
+    c["fitness"] = registry.fitnesses.build(configs["fitness"], world=c["world"])
+    return c
+
+
+def check_episode(configs: dict[str, Any]) -> None:
+    """Build the components (their cross-checks run) without compiling anything."""
+    build_components(configs)
+
+
+def build_episode(configs: dict[str, Any]) -> Episode:
+    """The compiled episode of these component configs."""
+    episode = Episode(**build_components(configs))
+    episode.spec = {g: asdict(configs[g]) for g in EPISODE_GROUPS if g in configs}
+    return episode
+
+
+_EPISODES: dict[str, Episode] = {}
+
+
+def episode_from_spec(spec: dict) -> Episode:
+    """Rebuild an episode in a worker process from its plain-dict spec (cached per process)."""
+    key = json.dumps(spec, sort_keys=True, default=str)
+    if key not in _EPISODES:
+        configs = {g: registry.REGISTRIES[g].config_object(dict(v)) for g, v in spec.items()}
+        _EPISODES[key] = build_episode(configs)
+    return _EPISODES[key]
+
+
+@dataclass
+class LoadedRun:
+    run_dir: Path
+    cfg: DictConfig  # the run's resolved config (.hydra/config.yaml)
+    configs: dict[str, Any]
+    episode: Episode
+    genome: Any  # the best genome saved so far, or None when none was written yet
+
+    @property
+    def fitness_name(self) -> str:
+        return self.configs["fitness"].name
+
+
+def run_config(run_dir: Path) -> DictConfig:
+    """The resolved config a run directory was started with."""
+    path = Path(run_dir) / ".hydra" / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"{run_dir}: not a run directory (no .hydra/config.yaml)")
+    try:
+        cfg = OmegaConf.load(path)
+    except Exception as exc:
+        raise ConfigError(f"{path}: not a readable config ({type(exc).__name__})") from None
+    if not isinstance(cfg, DictConfig):
+        raise ConfigError(f"{path}: expected a config mapping")
+    return cfg
+
+
+def load_run(run_dir: Path, overrides=()) -> LoadedRun:
+    """Rebuild a run from its directory: config (with `key=value` overrides on top), episode, best genome."""
+    run_dir = Path(run_dir)
+    registry.load_components()
+    cfg = run_config(run_dir)
+    if overrides:
+        cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([o.lstrip("+") for o in overrides]))
+    configs = component_configs(cfg)
+    episode = build_episode(configs)
+    genome = None
+    genome_file = run_dir / "best_genome.json"
+    if genome_file.is_file():
+        try:
+            data = json.loads(genome_file.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{genome_file}: not valid JSON ({exc})") from None
+        genome = episode.controller.genome_from_json(data, source=str(genome_file))
+    return LoadedRun(run_dir, cfg, configs, episode, genome)
+
+
+def episode_for(overrides=()) -> Episode:
+    """The Python API in one call: the compiled episode for these command-line overrides."""
+    return build_episode(component_configs(compose(overrides)))

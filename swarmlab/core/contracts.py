@@ -1,0 +1,284 @@
+"""What every group's component must provide: the written contract of each extension point.
+
+A component is a class registered under a name with a config dataclass
+(`@registry.<group>.register(name, Config)`). The builder (`swarmlab.core.assembly`) makes it
+with `Class(cfg, **context)`; the context each group receives is listed below. The base
+classes here give the defaults; a component may subclass them or provide the same
+attributes itself. `register` checks the class attributes, and the compiled parts of the
+episode groups are checked once their module has finished importing; a violation is
+refused in one line naming the component and the missing part.
+
+Compiled parts (plain `@njit` functions, defined in the component's `kernel_module`) and
+their exact signatures, as the generated episode kernel calls them once per tick for all
+n agents of one (candidate, spawn) episode. Arrays are float64 unless said otherwise;
+`reading` is int64; `hx, hy` hold cos / sin of every heading (kept by the dynamics, so each
+agent pays one sin / cos per tick):
+
+    world.collide(p, x, y, n, sx, sy)              push overlapping bodies apart (sx, sy: scratch of n)
+                                                   (a world with `stateful = True` also defines
+                                                   world.init(p, n) -> state, any numba value, made
+                                                   at the start of each episode; collide gets it as
+                                                   a last argument, kept across the episode's ticks)
+    dynamics.step(p, x, y, heading, hx, hy, v, w, n) move and turn; leave hx, hy = cos, sin(heading)
+    sensor.sense(p, x, y, hx, hy, radius, n, reading, noise_key, tick)  write reading[i] in 0 .. n_values-1
+                                                   (a sensor with `memory = k > 0` also gets a last
+                                                   argument memory: int64[k n], -1 at the start of
+                                                   each episode, kept across its ticks, the sensor's own;
+                                                   a `stateful` sensor defines init(p, n) -> state as a
+                                                   world does and gets the state as the last argument)
+    controller.init(p, c, n) -> state              per-episode state of candidate c (any numba value)
+    controller.act(p, state, c, reading, v, w, n)  write the controls v[i], w[i] from last tick's reading
+    controller.make_act(encode, decode) -> act     instead of `act`, for controllers with `uses_codec`
+    encoder.encode(p, h, inputs, offsets, charges) -> k   reading h -> k input spikes: input index,
+                                                   cycle offset within the tick, charge (int64 arrays)
+    decoder.decode(p, counts, v_max, w_max) -> (v, w)     output fire counts (int64) of the window -> controls
+    fitness.tick(p, x, y, hx, hy, n, out)          write the tick's n_features numbers into out
+
+`p` is what the component's `kernel_params()` returns (controllers: `kernel_params(genomes)`,
+a tuple of arrays indexed by the candidate c). The world's spawn runs once per spawn seed,
+in Python, before the kernel: `spawn(seeds) -> (positions [S, N, 2], headings [S, N])`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+
+class Component:
+    """Every component holds its validated config dataclass instance as `cfg`."""
+
+    registry_name: ClassVar[str]
+    Config: ClassVar[type]
+    required: ClassVar[tuple[str, ...]] = ()  # class attributes / methods a component must have
+    provides: ClassVar[tuple[str, ...]] = ()  # attributes a built component must have (checked at build)
+    kernel_functions: ClassVar[tuple[str, ...]] = ()  # njit parts its kernel_module must define
+
+    def __init__(self, cfg: Any, **context: Any):
+        self.cfg = cfg
+
+
+class KernelPart(Component):
+    """A component with compiled parts in `kernel_module`, fed `kernel_params()`."""
+
+    kernel_module: ClassVar[str]
+    required = ("kernel_module",)
+
+    def kernel_params(self) -> np.ndarray:
+        return np.zeros(1)
+
+
+class World(KernelPart):
+    """Agent bodies, spawning, collisions. Context: none.
+    Must set `n_agents`, `ticks`, `radius` (body radius, m) and `spawn_seeds` (training spawns).
+    `stateful`: the kernel module also defines `init(p, n) -> state` for `collide`."""
+
+    required = ("kernel_module", "spawn")
+    provides = ("n_agents", "ticks", "radius", "spawn_seeds")
+    stateful: bool = False
+    kernel_functions = ("collide",)
+
+    def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
+class Dynamics(KernelPart):
+    """Motion. Context: none. Must set `v_max` (m/s) and `w_max` (rad/s), the controls' ranges."""
+
+    provides = ("v_max", "w_max")
+    kernel_functions = ("step",)
+
+
+class Sensor(KernelPart):
+    """Sensing. Context: `world`. Readings are integers 0 .. n_values - 1. `memory`: int64
+    words per agent the episode keeps for `sense` across ticks (0: `sense` gets no memory).
+    `stateful`: the kernel module also defines `init(p, n) -> state` for `sense`."""
+
+    n_values: int = 2
+    memory: int = 0
+    stateful: bool = False
+    kernel_functions = ("sense",)
+
+
+class Encoder(KernelPart):
+    """Reading -> input spikes for one tick (SNN controllers). Context: `sensor`.
+    Must set `n_inputs` (input neurons) and `max_spikes` (most spikes one encode writes)."""
+
+    provides = ("n_inputs", "max_spikes")
+    kernel_functions = ("encode",)
+
+
+class Decoder(KernelPart):
+    """Output fire counts -> controls (SNN controllers). Context: `dynamics`.
+    Must set `n_outputs` (output neurons) and `window` (counting cycles per tick)."""
+
+    provides = ("n_outputs", "window")
+    kernel_functions = ("decode",)
+
+
+class Controller(KernelPart):
+    """Genome -> per-robot behaviour. Context: `dynamics`, `sensor`, `encoder`, `decoder`.
+
+    `genome_kind` names what its genomes are ("vector", "network"); an optimiser of the same
+    kind evolves them. With `uses_codec`, the kernel module defines `make_act(encode, decode)`
+    and receives the chosen encoder's and decoder's compiled parts."""
+
+    genome_kind: ClassVar[str]
+    uses_codec: ClassVar[bool] = False
+    # > n agents: `init` / `act` may get the agents of up to lanes // n episodes of one candidate
+    # at once (side by side); only for controllers whose agents do not depend on each other
+    lanes: ClassVar[int] = 1
+    required = ("kernel_module", "genome_kind", "kernel_params", "example_genome", "genome_to_json",
+                "genome_from_json")
+
+    def kernel_params(self, genomes) -> tuple:
+        raise NotImplementedError
+
+    def example_genome(self) -> Any:
+        raise NotImplementedError
+
+    def genome_to_json(self, genome: Any) -> dict:
+        raise NotImplementedError
+
+    def genome_from_json(self, data: dict, source: str = "genome") -> Any:
+        raise NotImplementedError
+
+    def save_extra(self, genome: Any, run_dir: Path) -> list[Path]:
+        """Write extra files for the best genome (an SNN's TENNlab network); returns their paths."""
+        return []
+
+    def genome_key(self, genome: Any) -> bytes:
+        """Bytes equal for two genomes exactly when the kernel sees them alike (the score cache's
+        key). Default: `kernel_params([genome])`, every array's dtype, shape and contents; a
+        controller may give the same equality more cheaply."""
+        parts = []
+        for a in self.kernel_params([genome]):
+            a = np.ascontiguousarray(a)
+            parts.append(f"{a.dtype.str}{a.shape}".encode())
+            parts.append(a.tobytes())
+        return b"|".join(parts)
+
+
+class Fitness(KernelPart):
+    """Per-tick features and their reduction to a score (higher is better). Context: `world`.
+    Must set `n_features`; `reduce(series [..., T, n_features]) -> scores [...]`."""
+
+    feature_names: tuple[str, ...] = ()
+    required = ("kernel_module", "reduce")
+    provides = ("n_features",)
+    kernel_functions = ("tick",)
+
+    def reduce(self, series: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def first_tick(self, ticks: int) -> int:
+        """The first tick whose features `reduce` reads (of `ticks`). An episode that is not
+        recorded skips `tick` before it, and those rows of `series` stay 0. Default: every tick."""
+        return 0
+
+    @property
+    def label(self) -> str:
+        """The metric's name, for figures and reports."""
+        return self.registry_name
+
+
+class Optimizer(Component):
+    """Ask / tell (pycma's protocol; higher fitness is better). Context: `controller` (its
+    example genome and template), `seed`, `output_dir`. `state()` is a plain picklable value
+    that `restore(state)` continues from bit for bit."""
+
+    genome_kind: ClassVar[str]
+    required = ("genome_kind", "ask", "tell", "stop", "best", "state", "restore")
+
+    def ask(self) -> list:
+        raise NotImplementedError
+
+    def tell(self, genomes: list, fitness: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def stop(self) -> str | None:
+        """A reason to stop early, or None."""
+        return None
+
+    @property
+    def best(self) -> tuple[Any, float]:
+        """(genome, fitness) of the best genome so far."""
+        raise NotImplementedError
+
+    def state(self) -> Any:
+        raise NotImplementedError
+
+    def restore(self, state: Any) -> None:
+        raise NotImplementedError
+
+    def epoch_stats(self) -> dict:
+        """Extra numbers for the epoch's history line and metrics."""
+        return {}
+
+
+class Evaluator(Component):
+    """Where the compiled batches run. Context: none. In a run, `evaluate` gets only the
+    candidates the score cache (`swarmlab.run.spawns.ScoreCache`) has not scored yet."""
+
+    required = ("evaluate",)
+
+    def evaluate(self, episode, genomes, spawn_seeds=None, record=False):
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class Logger(Component):
+    """Receives the run's events. Context: none."""
+
+    required = ("start", "log_epoch", "finish")
+
+    def start(self, cfg, run_dir, configs, run_id=None) -> str | None:
+        return run_id
+
+    def log_epoch(self, epoch: int, record: dict) -> None:
+        pass
+
+    def finish(self, status: str, run_dir) -> None:
+        pass
+
+
+# The groups, in the order of the data path; written once, here.
+CONTRACTS: dict[str, type[Component]] = {
+    "world": World,
+    "dynamics": Dynamics,
+    "sensor": Sensor,
+    "controller": Controller,
+    "encoder": Encoder,
+    "decoder": Decoder,
+    "fitness": Fitness,
+    "optimizer": Optimizer,
+    "evaluator": Evaluator,
+    "logger": Logger,
+}
+
+
+def violations(group: str, cls: type) -> list[str]:
+    """What `cls` lacks of its group's class-level contract."""
+    contract = CONTRACTS[group]
+    missing = []
+    for name in contract.required:
+        attr = getattr(cls, name, None)
+        if attr is None or (attr is getattr(contract, name, None) and _raises_not_implemented(attr)):
+            missing.append(name)
+    return missing
+
+
+def _raises_not_implemented(fn) -> bool:
+    code = getattr(fn, "__code__", None) or getattr(getattr(fn, "fget", None), "__code__", None)
+    return code is not None and "NotImplementedError" in code.co_names
+
+
+def kernel_functions(group: str, cls: type) -> tuple[str, ...]:
+    if group == "controller":
+        return ("init", "make_act") if getattr(cls, "uses_codec", False) else ("init", "act")
+    if group in ("world", "sensor") and getattr(cls, "stateful", False):
+        return CONTRACTS[group].kernel_functions + ("init",)
+    return CONTRACTS[group].kernel_functions

@@ -1,0 +1,135 @@
+"""Plugin discovery: user components register themselves on import.
+
+Sources, in order: the `swarmlab.plugins` entry-point group of installed packages,
+every module or package in `./plugins/`, and each directory in $SWARMLAB_PLUGINS
+(os.pathsep-separated; a directory that does not exist is an error). A plugin directory
+is put on sys.path and on $PYTHONPATH, so its modules import by plain name in every
+process, workers and cluster jobs included (compiled episode kernels import them too).
+A plugin directory may hold a `conf/` tree of YAML options (`conf/<group>/<option>.yaml`,
+`conf/experiment/<preset>.yaml`); Hydra finds it through swarmlab's search-path plugin
+(`hydra_plugins/swarmlab_searchpath.py`), so those options work exactly like built-ins.
+
+A plugin that fails to import, registers a taken name, breaks its group's contract or
+ships an unreadable YAML is refused in one line naming it and the problem.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from hydra.core.config_search_path import ConfigSearchPath
+from hydra.core.plugins import Plugins
+from hydra.plugins.search_path_plugin import SearchPathPlugin
+
+from swarmlab.core.errors import ConfigError
+
+ENV = "SWARMLAB_PLUGINS"
+_LOADED: dict[str, str] = {}  # module name -> where it came from
+
+
+def plugin_dirs() -> list[Path]:
+    """./plugins (when present) and every directory named in $SWARMLAB_PLUGINS."""
+    dirs = [Path.cwd() / "plugins"] if (Path.cwd() / "plugins").is_dir() else []
+    for p in os.environ.get(ENV, "").split(os.pathsep):
+        if not p:
+            continue
+        if not Path(p).is_dir():
+            raise ConfigError(f"${ENV}: plugin directory {p} does not exist")
+        dirs.append(Path(p))
+    seen, out = set(), []
+    for d in dirs:
+        r = d.resolve()
+        if r not in seen:
+            seen.add(r)
+            out.append(r)
+    return out
+
+
+def _export(dirs: list[Path]) -> None:
+    """Make the plugin directories importable here and in every child process."""
+    for d in dirs:
+        if str(d) not in sys.path:
+            sys.path.insert(0, str(d))
+    for var in ("PYTHONPATH", ENV):
+        parts = [p for p in os.environ.get(var, "").split(os.pathsep) if p]
+        for d in dirs:
+            if str(d) not in parts:
+                parts.append(str(d))
+        if parts:
+            os.environ[var] = os.pathsep.join(parts)
+
+
+def _import(name: str, source: str, load) -> None:
+    from swarmlab.core import registry
+
+    if name in _LOADED:
+        return
+    try:
+        load()
+    except ConfigError:
+        for r in registry.REGISTRIES.values():
+            r.forget(name)
+        raise
+    except Exception as exc:
+        for r in registry.REGISTRIES.values():
+            r.forget(name)
+        raise ConfigError(f"{source}: plugin failed to import: {type(exc).__name__}: {exc}") from None
+    _LOADED[name] = source
+    try:
+        registry.check_kernel_parts(name)
+    except ConfigError:
+        for r in registry.REGISTRIES.values():
+            r.forget(name)
+        raise
+
+
+def load_plugins() -> list[str]:
+    """Import every plugin once; returns the module names loaded."""
+    _register_search_path()
+    for ep in entry_points(group="swarmlab.plugins"):
+        _import(ep.value.split(":")[0], f"entry point {ep.name} ({ep.value})", ep.load)
+    dirs = plugin_dirs()
+    _export(dirs)
+    for d in dirs:
+        check_conf(d / "conf")
+        for item in sorted(d.iterdir()):
+            if item.name.startswith(("_", ".")) or item.name == "conf":
+                continue
+            if item.suffix == ".py" or (item / "__init__.py").is_file():
+                name = item.stem
+                _import(name, str(item), lambda name=name: importlib.import_module(name))
+    return sorted(_LOADED)
+
+
+def check_conf(conf: Path) -> None:
+    """Every YAML option a plugin ships must parse."""
+    if not conf.is_dir():
+        return
+    from omegaconf import OmegaConf
+
+    for path in sorted(conf.rglob("*.yaml")):
+        try:
+            OmegaConf.load(path)
+        except Exception as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ConfigError(f"{path}: not a valid YAML option ({first})") from None
+
+
+def plugin_conf_dirs() -> list[Path]:
+    return [d / "conf" for d in plugin_dirs() if (d / "conf").is_dir()]
+
+
+
+class SwarmlabSearchPath(SearchPathPlugin):
+    """Plugin directories' `conf/` trees join swarmlab's config tree."""
+
+    def manipulate_search_path(self, search_path: ConfigSearchPath) -> None:
+        for d in plugin_conf_dirs():
+            search_path.append(provider="swarmlab-plugin", path=f"file://{d}")
+
+
+def _register_search_path() -> None:
+    Plugins.instance().register(SwarmlabSearchPath)  # idempotent

@@ -1,0 +1,1 @@
+"""Running experiments: the loop, run directories, spawns, held-out scoring, tracking, validation."""

@@ -1,0 +1,337 @@
+"""The experiment, top to bottom:
+
+config -> components (through the registries) -> compiled episode -> fitness ->
+optimiser (ask / tell) -> history, checkpoints, logger -> summary.
+
+Outputs in the run directory (Hydra's output directory under outputs/):
+  .hydra/config.yaml   resolved config (written by Hydra)
+  history.jsonl        one line per epoch: best / mean / min / max, every fitness (on the epoch's
+                       spawns; with racing also raced / raced_best), times
+  best_genome.json     the best controller found so far
+  checkpoint.pkl       optimiser + generator state, for resume (atomic)
+  summary.json         written last, only when the run ends normally
+
+What running again in a used directory means (finished: refused; interrupted: resumed;
+abandoned: set aside and started clean) is `swarmlab.run.rundir`'s. SIGINT and SIGTERM stop
+the run at the next safe point (never inside a file or store write): the MLflow run is
+marked KILLED and one line names the checkpoint's epoch and the command that resumes.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import pickle
+import shutil
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from swarmlab.core import registry
+from swarmlab.run import rundir
+from swarmlab.tools.animate import animate_run
+from swarmlab.core.assembly import build_episode, check_compatible, component_configs
+from swarmlab.core.errors import ConfigError
+from swarmlab.core.files import LineLog, atomic_write_bytes, atomic_write_json
+from swarmlab.run.heldout import score_run
+from swarmlab.run.spawns import ScoreCache, max_epoch_episodes, score_epoch
+
+def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
+    return {
+        "epoch": epoch,
+        "best": float(fitness.max()),
+        "mean": float(fitness.mean()),
+        "min": float(fitness.min()),
+        "max": float(fitness.max()),
+        "best_so_far": float(best_so_far),
+        **extra,
+        **{k: round(v, 6) for k, v in times.items()},
+        "fitness": [float(f) for f in fitness],
+    }
+
+
+class Interrupts:
+    """SIGINT / SIGTERM handling: a signal raises KeyboardInterrupt only inside `compute()` (ask,
+    evaluate, tell: no file or store is being written); anywhere else it is held until the loop
+    reaches `check()`, so a checkpoint, a history line or an MLflow write is never cut in half.
+    A second signal while one is held raises at once."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.safe = False
+        self.previous: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        held = self.signum is not None
+        self.signum = signum
+        if self.safe or held:
+            self.safe = False
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return  # signals reach the main thread only (a launcher's worker thread cannot install them)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.previous[sig] = signal.signal(sig, self._handler)
+
+    def restore(self) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)
+        self.previous.clear()
+
+    @contextlib.contextmanager
+    def compute(self):
+        self.check()
+        self.safe = True
+        try:
+            yield
+        finally:
+            self.safe = False
+
+    def check(self) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+
+
+class Experiment:
+    """One optimisation run in one directory."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path):
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.configs = component_configs(cfg)  # validation happens here, before any compute
+        check_compatible(self.configs)
+        self.episode = build_episode(self.configs)
+        self.evaluator = registry.evaluators.build(self.configs["evaluator"])
+        self.score_cache = ScoreCache(self.episode.controller) if cfg.get("cache_scores", True) else None
+        self.optimizer = registry.optimizers.build(
+            self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
+            output_dir=self.run_dir, template=self.episode.controller,
+        )
+        # last: its store opens in a thread, which must not import alongside the optimiser's
+        # guarded import (swarmlab.components.optimizers.cmaes.import_cma)
+        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
+        self.history_path = self.run_dir / rundir.HISTORY
+        self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
+        self.epoch = 0
+        self.episodes = 0  # training episodes simulated so far (candidates x spawns, racing included)
+        self.checkpoint_epoch = 0
+        self.started = time.perf_counter()
+        self.elapsed_before = 0.0
+        self.run_id = None
+        self.interrupts = Interrupts()
+
+    def config_dict(self) -> dict:
+        return OmegaConf.to_container(self.cfg, resolve=True)
+
+    # -- checkpoints ---------------------------------------------------------------
+    def save_checkpoint(self) -> None:
+        state = {
+            "epoch": self.epoch,
+            "episodes": self.episodes,
+            "optimizer": self.optimizer.state(),
+            "score_cache": self.score_cache.state() if self.score_cache is not None else None,
+            "wall_seconds": self.wall_seconds(),
+            "run_id": self.run_id,
+            "config": self.config_dict(),
+        }
+        atomic_write_bytes(self.checkpoint_path, pickle.dumps(state), sync=True)
+        self.checkpoint_epoch = self.epoch
+
+    def restore(self, path: Path, state: dict | None = None) -> None:
+        path = rundir.checkpoint_path(path)
+        state = rundir.read_checkpoint(path) if state is None else state
+        rundir.check_same_config(state.get("config"), self.config_dict(), path)
+        try:
+            self.optimizer.restore(state["optimizer"])
+        except Exception as exc:
+            raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
+        self.epoch = self.checkpoint_epoch = int(state["epoch"])
+        self.episodes = int(state.get("episodes", 0))
+        if self.score_cache is not None:
+            self.score_cache.restore(state.get("score_cache"))
+        self.elapsed_before = float(state.get("wall_seconds", 0.0))
+        self.run_id = state.get("run_id")
+        # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too
+        rundir.repair_history(self.history_path, self.epoch)
+
+    def wall_seconds(self) -> float:
+        return self.elapsed_before + time.perf_counter() - self.started
+
+    # -- the loop ----------------------------------------------------------------------
+    def run(self) -> dict:
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        self.interrupts.install()
+        status = "FAILED"
+        bar = None
+        try:
+            if self.logger is not None:
+                self.run_id = self.logger.start(self.cfg, self.run_dir, self.configs, run_id=self.run_id)
+            stop_reason = None
+            bar = tqdm(total=int(cfg.epochs), initial=self.epoch, disable=not cfg.progress, unit="epoch",
+                       dynamic_ncols=True, desc=self.configs["controller"].name)
+            with LineLog(self.history_path) as history:
+                while self.epoch < int(cfg.epochs):
+                    with self.interrupts.compute():
+                        t0 = time.perf_counter()
+                        genomes = self.optimizer.ask()
+                        budget = int(cfg.get("max_episodes", 0))
+                        if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
+                            stop_reason = "max_episodes"
+                            break
+                        t1 = time.perf_counter()
+                        if self.score_cache is not None:
+                            self.score_cache.next_epoch()
+                        scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
+                        t2 = time.perf_counter()
+                        self.optimizer.tell(genomes, scored.fitness)
+                        self.episodes += scored.episodes
+                        t3 = time.perf_counter()
+                    self.epoch += 1
+                    best_genome, best_fitness = self.optimizer.best
+                    extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
+                    if self.score_cache is not None:
+                        extra["cached"] = self.score_cache.hits  # candidates scored again without simulating
+                    if len(scored.raced):
+                        # the optimiser ranked by the racing means (unraced shifted below them); the
+                        # history keeps every candidate's plain score on the epoch's spawns
+                        extra.update(raced=len(scored.raced), raced_best=float(scored.fitness[scored.raced].max()))
+                    times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
+                             "wall_seconds": self.wall_seconds()}
+                    record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)
+                    history.write(json.dumps(record))
+                    if self.logger is not None:
+                        self.logger.log_epoch(self.epoch, record)
+                    bar.set_postfix(best=f"{best_fitness:.4f}", refresh=False)
+                    bar.update(1)
+                    stop_reason = self.optimizer.stop()
+                    every = int(cfg.checkpoint_every)
+                    if every and self.epoch % every == 0:
+                        history.sync()
+                        self.write_best()
+                        self.save_checkpoint()
+                    self.interrupts.check()
+                    if stop_reason:
+                        break
+                history.sync()
+            bar.close()
+            if stop_reason is None:
+                stop_reason = "epochs"
+            self.write_best()
+            self.save_checkpoint()
+            heldout = score_run(self)  # eval_seeds held-out spawns (swarmlab.run.heldout)
+            summary = self.write_summary(stop_reason, heldout)
+            if cfg.get("figures", True):  # after the summary: a convenience, outside the run's time
+                self.write_figures()
+            if cfg.get("animate", False):
+                animate_run(self)  # the best controller to animation.mp4 (swarmlab.tools.animate)
+            status = "FINISHED"
+            return summary
+        except KeyboardInterrupt:
+            status = "KILLED"
+            raise
+        except OSError as exc:  # a full disk, a vanished directory: one line, the checkpoint stays usable
+            where = exc.filename or self.run_dir
+            raise ConfigError(f"{where}: cannot write ({exc.strerror or exc}); the run stopped at epoch {self.epoch}, "
+                              f"its checkpoint holds epoch {self.checkpoint_epoch}; free space, then resume with: "
+                              f"{rundir.resume_command(self.run_dir)}") from None
+        finally:
+            if bar is not None:
+                bar.close()
+            try:
+                self.evaluator.close()
+                if self.logger is not None:
+                    self.logger.finish(status, self.run_dir)
+            finally:
+                self.interrupts.restore()
+
+    def write_best(self) -> None:
+        genome, _ = self.optimizer.best
+        controller = self.episode.controller
+        atomic_write_json(self.run_dir / "best_genome.json", controller.genome_to_json(genome))
+        controller.save_extra(genome, self.run_dir)
+
+    def write_figures(self) -> None:
+        import warnings
+
+        from swarmlab.tools.plots import write_figures
+
+        try:
+            genome, _ = self.optimizer.best
+            write_figures(self.run_dir, self.episode, genome, self.configs["world"].spawn_seeds[0])
+        except Exception as exc:  # figures are a convenience: never lose a finished run over them
+            warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
+
+    def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
+        genome, fitness = self.optimizer.best
+        summary = {
+            "best_fitness": float(fitness),
+            "best_genome": self.episode.controller.genome_to_json(genome),
+            "epochs": self.epoch,
+            "episodes": self.episodes,
+            "stop_reason": stop_reason,
+            "wall_seconds": round(self.wall_seconds(), 3),
+            "seed": int(self.cfg.seed),
+            "spawn_seeds": list(self.configs["world"].spawn_seeds),
+            "components": {g: getattr(c, "name", None) for g, c in self.configs.items()},
+        }
+        if heldout is not None:
+            summary["heldout"] = heldout
+        atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
+        return summary
+
+
+def run(cfg: DictConfig, run_dir: Path) -> dict:
+    """Run (or continue) the experiment of `cfg` in `run_dir`, by the rules of `swarmlab.run.rundir`.
+
+    An interrupt (SIGINT, SIGTERM) ends in one line on stderr and SystemExit(128 + signal)."""
+    run_dir = Path(run_dir)
+    resume = cfg.get("resume")
+    if resume:
+        ckpt = rundir.checkpoint_path(resume)
+        run_dir = ckpt.parent
+        key = "resume"
+    else:
+        ckpt = run_dir / rundir.CHECKPOINT
+        key = "hydra.run.dir"
+    if not run_dir.is_dir():
+        raise ConfigError(f"{key}: {run_dir} is not a directory")
+    if not os.access(run_dir, os.W_OK):
+        raise ConfigError(f"{run_dir}: output directory is not writable")
+    with rundir.DirLock(run_dir):
+        s = rundir.check_reusable(run_dir, key)  # finished: refused; interrupted: the checkpoint must read
+        if resume and s != "interrupted":
+            rundir.read_checkpoint(ckpt)  # names the missing checkpoint
+        state = rundir.read_checkpoint(ckpt) if s == "interrupted" else None
+        if state is not None:  # compare the settings before anything is built or written
+            rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
+        if s == "abandoned":
+            rundir.set_aside(run_dir)
+        before = set(os.listdir(run_dir))
+        try:
+            exp = Experiment(cfg, run_dir)
+            if state is not None:
+                exp.restore(ckpt, state)
+        except ConfigError:  # refused: take back what building made (pycma's log folder), keep the rest
+            for name in set(os.listdir(run_dir)) - before:
+                path = run_dir / name
+                shutil.rmtree(path) if path.is_dir() else path.unlink()
+            raise
+        try:
+            return exp.run()
+        except KeyboardInterrupt:
+            signum = exp.interrupts.signum or signal.SIGINT
+            name = signal.Signals(signum).name
+            held = (f"the checkpoint holds epoch {exp.checkpoint_epoch}" if exp.checkpoint_path.exists()
+                    else "no checkpoint was written yet")
+            print(f"swarmlab: interrupted by {name} at epoch {exp.epoch}; {held}; resume with: "
+                  f"{rundir.resume_command(run_dir)}", file=sys.stderr)
+            raise SystemExit(128 + int(signum)) from None

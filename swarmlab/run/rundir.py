@@ -1,0 +1,212 @@
+"""What a run directory holds, and what running in it again means.
+
+A directory is in one of four states, decided by its files:
+
+- **new**: nothing of a run yet (Hydra's `.hydra/` only): start;
+- **finished**: `summary.json` is there: refused in one line (pick a new directory);
+  a finished run is never appended to;
+- **interrupted**: `checkpoint.pkl` and no `summary.json`: resumed from the checkpoint;
+  history lines past the checkpoint (and a partial last line) are dropped and re-run, and
+  the MLflow run continues from the step after the last one the store holds;
+- **abandoned**: run outputs (history, best genome) but no checkpoint: the old outputs are
+  moved to `abandoned/<time>/` and the run starts clean; an MLflow run the dead process
+  left RUNNING is marked FAILED.
+
+One process at a time owns a directory (a lock file, `.swarmlab.lock`); a second one is
+refused in one line.
+"""
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import shlex
+import time
+from pathlib import Path
+from typing import Any
+
+from swarmlab.core.errors import ConfigError
+
+CHECKPOINT = "checkpoint.pkl"
+HISTORY = "history.jsonl"
+SUMMARY = "summary.json"
+LOCK = ".swarmlab.lock"
+OUTPUTS = (HISTORY, "best_genome.json", "best_network.json", "figures", "outcmaes", "checkpoint.pkl")
+# config keys that may change between the start of a run and its resume
+RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
+                  "logger", "evaluator"}
+
+
+def checkpoint_path(resume: Any) -> Path:
+    path = Path(str(resume))
+    return path / CHECKPOINT if path.is_dir() else path
+
+
+def read_checkpoint(path: Path) -> dict:
+    """The checkpoint's state; a one-line ConfigError when it is missing or unreadable (never touched)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"resume: checkpoint file {path} not found")
+    try:
+        state = pickle.loads(path.read_bytes())
+        if not isinstance(state, dict) or "optimizer" not in state:
+            raise ValueError("not a checkpoint")
+        epoch = int(state["epoch"])
+        if epoch < 0:
+            raise ValueError("negative epoch")
+    except Exception as exc:
+        raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
+    return state
+
+
+def state(run_dir: Path) -> str:
+    run_dir = Path(run_dir)
+    if (run_dir / SUMMARY).exists():
+        return "finished"
+    if (run_dir / CHECKPOINT).exists():
+        return "interrupted"
+    if any((run_dir / name).exists() for name in (HISTORY, "best_genome.json", "best_network.json")):
+        return "abandoned"
+    return "new"
+
+
+def check_reusable(run_dir: Path, key: str = "hydra.run.dir") -> str:
+    """The state of a directory a plain run is about to use; refuses a finished one in one line."""
+    s = state(run_dir)
+    if s == "finished":
+        raise ConfigError(f"{key}: {run_dir} holds a finished run (summary.json); pick a new directory "
+                          f"(or delete this one to run it again)")
+    if s == "interrupted":
+        read_checkpoint(Path(run_dir) / CHECKPOINT)
+    return s
+
+
+def set_aside(run_dir: Path) -> Path | None:
+    """Move an abandoned run's outputs to abandoned/<time>/, so the new run mixes with nothing."""
+    run_dir = Path(run_dir)
+    present = [run_dir / n for n in OUTPUTS if (run_dir / n).exists()]
+    if not present:
+        return None
+    dest = run_dir / "abandoned" / time.strftime("%Y%m%d-%H%M%S")
+    k = 1
+    while dest.exists():
+        k += 1
+        dest = dest.with_name(f"{dest.name.split('.')[0]}.{k}")
+    dest.mkdir(parents=True)
+    for p in present:
+        os.replace(p, dest / p.name)
+    return dest
+
+
+def repair_history(path: Path, epochs: int) -> None:
+    """Keep the whole, valid lines of epochs 1..epochs (a partial last line and later epochs are dropped)."""
+    from swarmlab.core.files import atomic_write_text
+
+    path = Path(path)
+    if not path.exists():
+        return
+    kept = []
+    for line in path.read_bytes().decode(errors="replace").split("\n"):
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(rec, dict) and rec.get("epoch") == len(kept) + 1 and len(kept) < epochs:
+            kept.append(line)
+    atomic_write_text(path, "".join(x + "\n" for x in kept))
+
+
+def comparable(cfg: dict) -> dict[str, str]:
+    """The flattened config a resume must match (keys that may change are left out)."""
+    from swarmlab.run.tracking import flatten
+
+    return {k: v for k, v in flatten({k: v for k, v in cfg.items() if k not in RESUMABLE_KEYS}).items()}
+
+
+def check_same_config(saved: dict | None, now: dict, path: Path) -> None:
+    if not saved:
+        return
+    a, b = comparable(saved), comparable(now)
+    for k in sorted(set(a) | set(b)):
+        if a.get(k) != b.get(k):
+            raise ConfigError(f"{k}: the checkpoint {path} was made with {k}={a.get(k, '(unset)')}, this command "
+                              f"has {k}={b.get(k, '(unset)')}; resume with the run's own settings")
+
+
+class DirLock:
+    """One process per run directory."""
+
+    def __init__(self, run_dir: Path):
+        from filelock import FileLock
+
+        self.path = Path(run_dir) / LOCK
+        self.lock = FileLock(str(self.path))
+
+    def __enter__(self) -> DirLock:
+        from filelock import Timeout
+
+        try:
+            self.lock.acquire(timeout=0)
+        except Timeout:
+            raise ConfigError(f"{self.path.parent}: the run directory is in use by another swarmlab process") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.lock.release()
+
+
+def resume_command(run_dir: Path) -> str:
+    """The command that continues the run in this directory: its own overrides, same directory."""
+    run_dir = Path(run_dir).absolute()
+    overrides = []
+    path = run_dir / ".hydra" / "overrides.yaml"
+    if path.is_file():
+        try:
+            from omegaconf import OmegaConf
+
+            overrides = [str(o) for o in OmegaConf.load(path)]
+        except Exception:
+            overrides = []
+    overrides = [o for o in overrides if not o.startswith(("hydra.run.dir=", "resume="))]
+    return shlex.join(["python", "-m", "swarmlab", *overrides, f"hydra.run.dir={run_dir}"])
+
+
+HISTORY_KEYS = ("epoch", "best", "mean", "best_so_far")
+
+
+def read_history(path: Path) -> list[dict]:
+    """Every record of a history.jsonl; a one-line ConfigError naming the file and line when one is not
+    a whole epoch record (plots and reports read histories only through this)."""
+    import math
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: not found (not a run directory)")
+    try:
+        text = path.read_bytes().decode()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot be read as text ({type(exc).__name__})") from None
+    records = []
+    for k, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"{path}: line {k} is not a JSON record ({exc.msg})") from None
+        if not isinstance(rec, dict):
+            raise ConfigError(f"{path}: line {k}: expected a JSON object, got {type(rec).__name__}")
+        for key in HISTORY_KEYS:
+            v = rec.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{path}: line {k}: '{key}' must be a finite number, got {v!r}")
+        fit = rec.get("fitness", [])
+        if not isinstance(fit, list) or not all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in fit):
+            raise ConfigError(f"{path}: line {k}: 'fitness' must be a list of numbers")
+        records.append(rec)
+    if not records:
+        raise ConfigError(f"{path}: holds no epoch records")
+    sized = ["best_neurons" in r and "best_synapses" in r for r in records]
+    if any(sized) and not all(sized):
+        raise ConfigError(f"{path}: line {sized.index(False) + 1}: 'best_neurons' / 'best_synapses' missing")
+    return records

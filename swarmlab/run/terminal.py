@@ -1,0 +1,95 @@
+"""What a run prints: Hydra callbacks for a quiet terminal and the sweep's summary table.
+
+`Quiet` (listed first in conf/config.yaml): unless `verbose=true`, third-party INFO lines
+(MLflow's store creation, alembic, matplotlib's font cache, dask / distributed, numba)
+stay out of the terminal, in the sweep's parent process and in every job, so a run
+prints only swarmlab's progress bar and result line. Warnings and errors still show;
+Hydra's own log file in the run directory keeps everything.
+
+`SweepSummary`: at the end of a sweep, one line per job (run name, best fitness, held-out
+mean, epochs, wall time) read from the jobs' summary.json files.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+NOISY = ("mlflow", "alembic", "matplotlib", "distributed", "dask", "numba", "urllib3", "PIL", "huey",
+         "asyncio", "tornado", "bokeh", "sqlalchemy")
+
+
+def quiet(verbose: bool) -> None:
+    """Keep third-party INFO lines off the terminal (verbose: leave logging as configured)."""
+    if verbose:
+        return
+    os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # read when mlflow is first imported
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")  # read when distributed is first imported
+    for name in NOISY:
+        logging.getLogger(name).setLevel(logging.WARNING)
+    for handler in logging.getLogger().handlers:  # Hydra's console handler; its file handler keeps INFO
+        if isinstance(handler, logging.StreamHandler) and not isinstance(handler, logging.FileHandler):
+            handler.setLevel(logging.WARNING)
+
+
+class Quiet(Callback):
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        quiet(bool(config.get("verbose", False)))
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        quiet(bool(config.get("verbose", False)))
+
+    def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
+        quiet(bool(config.get("verbose", False)))
+
+
+def summary_table(job_dirs) -> str:
+    """One line per job directory: name, best, held-out mean, epochs, stop reason, wall time."""
+    from swarmlab.core.assembly import run_config
+    from swarmlab.run.naming import run_name, run_overrides
+
+    rows = []
+    for d in job_dirs:
+        d = Path(d)
+        try:
+            name = run_name(run_config(d), run_overrides(d))
+        except Exception:
+            name = d.name
+        path = d / "summary.json"
+        if not path.is_file():
+            rows.append((d.name.split("_", 1)[0], name, "-", "-", "-", "did not finish", "-"))
+            continue
+        s = json.loads(path.read_text())
+        held = s.get("heldout") or {}
+        rows.append((d.name.split("_", 1)[0], name, f"{s['best_fitness']:.4f}",
+                     f"{held['mean']:.4f}" if held.get("mean") is not None else "-", str(s["epochs"]),
+                     str(s["stop_reason"]), f"{s['wall_seconds']:.1f}"))
+    head = ("job", "run", "best", "held-out", "epochs", "stop", "wall s")
+    widths = [max(len(str(r[k])) for r in [head, *rows]) for k in range(len(head))]
+    return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head, *rows])
+
+
+class SweepSummary(Callback):
+    """Print the sweep's table once every job is done."""
+
+    def __init__(self) -> None:
+        self.sweep_dir: Path | None = None
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        try:
+            self.sweep_dir = Path(str(config.hydra.sweep.dir))
+        except Exception:
+            self.sweep_dir = None
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        if self.sweep_dir is None or not self.sweep_dir.is_dir():
+            return
+        jobs = sorted((p for p in self.sweep_dir.iterdir() if (p / ".hydra").is_dir()),
+                      key=lambda p: int(p.name.split("_", 1)[0]) if p.name.split("_", 1)[0].isdigit() else 0)
+        if jobs:
+            print(f"sweep of {len(jobs)} runs -> {self.sweep_dir}\n{summary_table(jobs)}")

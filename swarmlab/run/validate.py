@@ -1,0 +1,423 @@
+"""Whole-config checks, run once per job before any directory or compute exists.
+
+`preflight(cfg)` takes a composed config (one job of a sweep) and raises a one-line
+`ConfigError` naming the field or file at the first problem:
+
+- keys: a `+key` that no schema has (top level or inside a group) is a typo, not a new option;
+- values: every group's dataclass validation (finite floats, ranges, bounds), the
+  optimiser / controller pair, and the checks that need two groups at once (fitness
+  window within the episode, agents that fit in the spawn square, positions that stay
+  representable);
+- resources: the memory an epoch needs, from agents x ticks x population x spawn seeds
+  (and the compiled work per tick), against this machine's available memory;
+- store: the tracking URI's scheme, a SQLite file that is a directory, not a database or
+  under a file, and an artifact location under a file, all without contacting MLflow;
+- resume / run directory: `resume=` names a readable checkpoint, a finished run
+  directory is not reused (see `swarmlab.run.rundir`).
+
+The same checks back the run itself (`swarmlab.run.experiment.run`), so the Python API is held
+to them too.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from swarmlab.core.errors import ConfigError
+
+# what a sane single epoch may take on this machine before it is refused (it would look like a hang)
+MAX_EPOCH_SECONDS = 24 * 3600.0
+# rough cost of the compiled episode: seconds per agent pair per tick, per agent-cycle of a spiking network
+PAIR_TICK_SECONDS = 1.5e-8
+NEURON_CYCLE_SECONDS = 2e-9
+REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
+SQLITE_HEADER = b"SQLite format 3\x00"
+STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
+
+
+def one_line(exc: BaseException) -> str:
+    """OmegaConf / Hydra errors span several lines; keep the message and the key it names."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    for i, ln in enumerate(lines):
+        if ln.startswith("full_key:") and i > 0:
+            return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
+    return lines[0]
+
+
+# ---------------------------------------------------------------------------------------------- keys
+def check_keys(cfg: DictConfig) -> None:
+    """Struct mode for `+key`: every key must be a field of the top-level schema or of its group's dataclass."""
+    import dataclasses
+
+    from swarmlab.core import registry
+    from swarmlab.core.config import SwarmlabConfig
+
+    top = {f.name for f in dataclasses.fields(SwarmlabConfig)} | {"hydra"}
+    for key in cfg.keys():
+        if key not in top:
+            raise ConfigError(f"{key}: unknown key; the top level has {', '.join(sorted(top - {'hydra'}))}")
+    for group in registry.GROUPS:
+        node = cfg.get(group)
+        if node is None:
+            if group in REQUIRED_GROUPS:
+                raise ConfigError(f"{group}: a run needs a {group}; pick one with {group}=NAME "
+                                  f"(available: {', '.join(registry.REGISTRIES[group].names())})")
+            continue
+        if not isinstance(node, DictConfig):
+            raise ConfigError(f"{group}: expected a {group} option (group={group}_name), got {node!r}")
+        name = node.get("name")
+        entry = registry.REGISTRIES[group].entry(str(name))
+        fields = {f.name for f in dataclasses.fields(entry.config)}
+        for key in node.keys():
+            if key not in fields:
+                raise ConfigError(f"{group}.{key}: unknown key; {group}={name} has {', '.join(sorted(fields))}")
+
+
+# -------------------------------------------------------------------------------------------- values
+def component_configs(cfg: DictConfig) -> dict[str, Any]:
+    from swarmlab.core import assembly
+
+    try:
+        configs = assembly.component_configs(cfg)
+        assembly.check_compatible(configs)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+    return configs
+
+
+def check_run_values(cfg: DictConfig) -> None:
+    from swarmlab.core.config import SwarmlabConfig
+
+    kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume",
+                                      "spawns_per_epoch", "race_top", "race_spawns", "race_min", "eval_seeds",
+                                      "max_episodes")
+              if k in cfg}
+    try:
+        SwarmlabConfig(**kwargs)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(one_line(exc)) from None
+    for key in ("progress", "figures", "race_fixed"):
+        if key in cfg and not isinstance(cfg.get(key), bool):
+            raise ConfigError(f"{key}: expected true or false, got {cfg.get(key)!r}")
+
+
+def check_consistency(configs: dict[str, Any]) -> None:
+    """Checks that need two groups at once."""
+    from swarmlab.core import registry
+
+    world = registry.worlds.build(configs["world"])  # any world: its contract's sizes
+    n, r, ticks = world.n_agents, world.radius, world.ticks
+    side = getattr(configs["world"], "arena_size", None)  # a spawn square, when the world has one
+    window = getattr(configs.get("fitness"), "window", None)
+    if window is not None and window > ticks:
+        raise ConfigError(f"fitness.window: expected at most world.ticks = {ticks}, got {window}")
+    # random sequential placement of discs in a square jams near 55 % cover: refuse well before that
+    cover = n * math.pi * r * r / (side * side) if side else 0.0
+    if cover > 0.45:
+        raise ConfigError(f"world.arena_size: {n} agents of radius {r} m cover {cover:.0%} of a {side} m square; "
+                          f"they do not fit without overlap (at most 45 %)")
+    if n * len(world.spawn_seeds) <= 20000:  # the real spawn is cheap at these sizes: run it
+        world.spawn(world.spawn_seeds[:8])
+    dyn = configs.get("dynamics")
+    v_max, dt = getattr(dyn, "v_max", None), getattr(dyn, "dt", None)
+    if v_max is not None and dt is not None:
+        reach = (side or 0.0) + v_max * dt * ticks
+        if not reach < 1e100:
+            raise ConfigError(f"dynamics.dt: agents can travel {reach:.3g} m in world.ticks = {ticks} ticks "
+                              f"(v_max * dt * ticks); positions would overflow, expected a far shorter tick")
+
+
+# ---------------------------------------------------------------------------------------------- resources
+def available_memory() -> int:
+    """Bytes this process may still allocate: MemAvailable, capped by a cgroup limit when there is one."""
+    avail = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                avail = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    if avail is None:
+        try:
+            avail = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
+        except (ValueError, OSError, AttributeError):
+            avail = 2**40
+    for limit_file in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = Path(limit_file).read_text().strip()
+            if text.isdigit() and int(text) < avail:
+                avail = int(text)
+        except OSError:
+            pass
+    return avail
+
+
+def population_of(opt: Any) -> tuple[str, int]:
+    for key in ("popsize", "population_size"):
+        if hasattr(opt, key):
+            return f"optimizer.{key}", int(getattr(opt, key))
+    return "optimizer", 1
+
+
+def estimate(configs: dict[str, Any]) -> dict[str, Any]:
+    """Memory (bytes) and compiled work (seconds on all cores) of one epoch, from the run's sizes."""
+    from swarmlab.core import registry
+
+    world = registry.worlds.build(configs["world"])
+    n, ticks, spawns = world.n_agents, world.ticks, len(world.spawn_seeds)
+    pop_key, pop = population_of(configs["optimizer"])
+    fitness_cls = registry.fitnesses.entry(configs["fitness"].name).cls
+    features = int(getattr(fitness_cls, "n_features", 2) or 2)
+    jobs = pop * spawns
+    series = jobs * ticks * features * 8  # the per-tick fitness series of every episode
+    reduce_tmp = series  # the fitness reduction and the result copies
+    trajectory = ticks * n * 4 * 8  # the recorded episode of the figure
+    genomes = pop * 2048  # a genome, its history entry and the optimiser's bookkeeping
+    cores = os.cpu_count() or 1
+    per_job = n * 100 * 8  # an episode's arrays, the sensor's grid and the collisions' neighbour list
+    neurons = 0
+    cycles = 0
+    if getattr(configs["controller"], "name", "") == "snn":
+        opt = configs["optimizer"]
+        neurons = 6 + int(getattr(opt, "starting_nodes", 10)) * 4
+        cycles = int(configs["controller"].pre) + int(getattr(configs.get("decoder"), "cycles", 10))
+        # processor state with its delay ring per lane: a task advances up to `lanes` agents together
+        lanes = max(n, int(getattr(registry.controllers.entry(configs["controller"].name).cls, "lanes", 1)) // n * n)
+        per_job += (lanes + 15) // 16 * 16 * neurons * 300 * 4  # int32 ring entries
+        genomes += pop * neurons * 64
+    memory = series + reduce_tmp + trajectory + genomes + per_job * cores
+    work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + NEURON_CYCLE_SECONDS * n * neurons * cycles)
+    return {"memory": memory, "seconds": work / cores, "population_key": pop_key, "population": pop,
+            "agents": n, "ticks": ticks, "spawns": spawns}
+
+
+def _size(b: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if b < 1000 or unit == "PB":
+            return f"{b:.3g} {unit}"
+        b /= 1000
+    return f"{b:.3g} PB"
+
+
+def check_resources(configs: dict[str, Any]) -> None:
+    est = estimate(configs)
+    sizes = (f"{est['population_key']} = {est['population']} x world.spawn_seeds: {est['spawns']} x "
+             f"world.ticks = {est['ticks']} x world.n_agents = {est['agents']}")
+    # name the biggest factor first: that is what the user will want to lower
+    factors = {est["population_key"]: est["population"] * est["spawns"], "world.ticks": est["ticks"],
+               "world.n_agents": est["agents"] ** 2}
+    field = max(factors, key=factors.get)
+    avail = available_memory()
+    if est["memory"] > 0.8 * avail:
+        raise ConfigError(f"{field}: an epoch of {sizes} needs about {_size(est['memory'])} of memory; "
+                          f"this machine has {_size(avail)} available")
+    if est["seconds"] > MAX_EPOCH_SECONDS:
+        raise ConfigError(f"{field}: an epoch of {sizes} would take about {est['seconds'] / 3600:.3g} h on "
+                          f"{os.cpu_count()} cores (at most {MAX_EPOCH_SECONDS / 3600:g} h)")
+
+
+# ---------------------------------------------------------------------------------------------- store
+def _first_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_creatable(field: str, directory: Path, what: str) -> None:
+    """`directory` exists as a writable directory, or could be made (no file in the way, writable parent)."""
+    directory = Path(directory).absolute()
+    base = _first_existing(directory)
+    if not base.is_dir():
+        raise ConfigError(f"{field}: {what} {directory} lies under {base}, which is a file, not a directory")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise ConfigError(f"{field}: cannot create {what} {directory} ({base} is not writable)")
+
+
+def check_store(logger: Any) -> None:
+    """Quick checks of the tracking store named by a logger config (no MLflow import, no network)."""
+    from swarmlab.run.tracking import _artifact_location, _sqlite_path, resolve_uri
+
+    uri = resolve_uri(logger)
+    field = "logger.tracking_uri" if logger.tracking_uri else "$MLFLOW_TRACKING_URI" \
+        if os.environ.get("MLFLOW_TRACKING_URI") else "logger.tracking_uri"
+    m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*):", uri)
+    scheme = m.group(1).lower() if m else ""
+    base = scheme.split("+", 1)[0]
+    if base not in STORE_SCHEMES:
+        raise ConfigError(f"{field}: {uri!r} is not an MLflow store URI; expected sqlite:///PATH, http(s)://HOST "
+                          f"or a database URI ({', '.join(STORE_SCHEMES)})")
+    if base == "sqlite":
+        db = _sqlite_path(uri)
+        if db is None or not str(db):
+            raise ConfigError(f"{field}: {uri!r}: expected sqlite:///PATH/mlflow.db (three slashes, then a path)")
+        if db.is_dir():
+            raise ConfigError(f"{field}: the MLflow store {db} is a directory, expected a SQLite file")
+        if db.exists():
+            try:
+                with open(db, "rb") as f:
+                    head = f.read(16)
+            except OSError as exc:
+                raise ConfigError(f"{field}: the MLflow store {db} cannot be read ({exc.strerror})") from None
+            if head and head != SQLITE_HEADER:
+                raise ConfigError(f"{field}: the MLflow store {db} is not a SQLite database")
+            if not os.access(db, os.W_OK):
+                raise ConfigError(f"{field}: the MLflow store {db} is not writable")
+        parent = db.parent if str(db.parent) else Path(".")
+        check_creatable(field, parent, "the store directory")
+        if (parent / (db.name + ".lock")).is_dir():
+            raise ConfigError(f"{field}: the store's lock file {db}.lock is a directory")
+    if base in ("http", "https"):
+        from urllib.parse import urlparse
+
+        url = urlparse(uri)
+        if not url.hostname:
+            raise ConfigError(f"{field}: {uri!r}: expected http(s)://HOST[:PORT]")
+        import socket
+
+        try:  # a server that does not accept connections fails now, in seconds, not at the first write
+            port = url.port or (443 if base == "https" else 80)
+            socket.create_connection((url.hostname, port), timeout=min(float(logger.timeout_seconds), 10.0)).close()
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"{field}: the MLflow server {uri} does not answer ({getattr(exc, 'strerror', None) or exc})") from None
+    art = _artifact_location(logger, uri)
+    if art and art.startswith("file:"):
+        from urllib.parse import unquote, urlparse
+
+        check_creatable("logger.artifact_location", Path(unquote(urlparse(art).path)), "the artifact location")
+
+
+# ------------------------------------------------------------------------------------- resume, run dir
+def check_resume(cfg: DictConfig) -> None:
+    resume = cfg.get("resume")
+    if resume is None:
+        return
+    from swarmlab.run import rundir
+
+    ckpt = rundir.checkpoint_path(resume)
+    if ckpt.parent.is_dir():
+        rundir.check_reusable(ckpt.parent, "resume")  # a finished run is not continued
+    rundir.read_checkpoint(ckpt)
+
+
+def check_run_dir(cfg: DictConfig) -> None:
+    """A plain run whose directory is known now (hydra.run.dir) must not land in a finished run."""
+    if "hydra" not in cfg:
+        return
+    try:
+        mode = str(cfg.hydra.mode) if cfg.hydra.get("mode") is not None else "RUN"
+        key = "hydra.sweep.dir" if "MULTIRUN" in mode else "hydra.run.dir"
+        directory = Path(str(cfg.hydra.sweep.dir if "MULTIRUN" in mode else cfg.hydra.run.dir))
+    except Exception:
+        return  # an unresolvable directory (interpolations of the runtime): checked by the run itself
+    check_creatable(key, directory, "output directory")
+    if key == "hydra.run.dir" and cfg.get("resume") is None:
+        from swarmlab.run import rundir
+
+        rundir.check_reusable(directory)
+
+
+# ---------------------------------------------------------------------------------------------- entry
+def preflight(cfg: DictConfig) -> None:
+    """Every check a composed config must pass before Hydra makes a directory; one-line ConfigError."""
+    from swarmlab.core.registry import load_components
+
+    if not isinstance(cfg, DictConfig):
+        raise ConfigError(f"config: expected a mapping, got {type(cfg).__name__}")
+    load_components()
+    check_keys(cfg)
+    check_run_values(cfg)
+    configs = component_configs(cfg)
+    check_consistency(configs)
+    check_resources(configs)
+    logger = configs.get("logger")
+    if logger is not None and getattr(logger, "name", None) == "mlflow":
+        check_store(logger)
+    check_resume(cfg)
+    check_run_dir(cfg)
+
+
+
+# ---------------------------------------------------------------------------------------------- genome files
+def check_genome_data(controller: str, data: Any, source: str) -> None:
+    """A genome file against its controller's declared ranges, before anything is clipped or run:
+    symbolic genes are numbers in [0, 1] (no NaN, no booleans); a network's values lie within
+    both the ranges its own file declares (Properties) and the processor the controller runs."""
+    if controller == "symbolic":
+        genes = data.get("genome") if isinstance(data, dict) else None
+        if not isinstance(genes, list):
+            raise ConfigError(f"{source}: expected key 'genome' with a list of numbers in [0, 1]")
+        for i, g in enumerate(genes):
+            if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and 0 <= g <= 1):
+                raise ConfigError(f"{source}: genome[{i}]: expected a number in [0, 1], got {g!r}")
+    elif controller == "snn" and isinstance(data, dict) and "Nodes" in data:
+        check_network_data(data, source)
+
+
+def check_network_data(data: dict, source: str) -> None:
+    from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams
+
+    proc = CASPIAN_PAPER_PARAMS
+    ranges = {"node": proc.node_ranges(), "edge": proc.edge_ranges()}
+    assoc = data.get("Associated_Data")
+    declared_proc = assoc.get("processor") if isinstance(assoc, dict) else None
+    if isinstance(declared_proc, dict):
+        try:
+            declared = CaspianParams.from_dict(declared_proc)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{source}: Associated_Data.processor: {exc}") from None
+        for kind, got in (("node", declared.node_ranges()), ("edge", declared.edge_ranges())):
+            for name, (lo, hi) in got.items():
+                plo, phi = ranges[kind][name]
+                if lo < plo or hi > phi:
+                    raise ConfigError(f"{source}: Associated_Data.processor declares {kind} {name} range [{lo}, {hi}]; "
+                                      f"the Caspian processor supports [{plo}, {phi}]")
+    props = data.get("Properties")
+    if not isinstance(props, dict):
+        return  # the network loader names the malformed part
+    for kind, key, items_key in (("node", "node_properties", "Nodes"), ("edge", "edge_properties", "Edges")):
+        plist = props.get(key)
+        if not isinstance(plist, list):
+            return
+        index = {}
+        for p in plist:
+            if not isinstance(p, dict) or p.get("name") not in ranges[kind]:
+                continue
+            name = p["name"]
+            lo, hi = p.get("min_value"), p.get("max_value")
+            plo, phi = ranges[kind][name]
+            for what, v in (("min_value", lo), ("max_value", hi)):
+                if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                    raise ConfigError(f"{source}: Properties.{key} {name} {what}: expected a finite number, got {v!r}")
+            if lo > hi or lo < plo or hi > phi:
+                raise ConfigError(f"{source}: Properties.{key} {name} range [{lo:g}, {hi:g}] lies outside the "
+                                  f"processor's range [{plo}, {phi}]")
+            if isinstance(p.get("index"), int):
+                index[p["index"]] = (name, lo, hi)
+        items = data.get(items_key)
+        if not isinstance(items, list):
+            return
+        for item in items:
+            vals = item.get("values") if isinstance(item, dict) else None
+            if not isinstance(vals, list):
+                continue
+            label = f"node {item.get('id')}" if kind == "node" else f"edge {item.get('from')}->{item.get('to')}"
+            for i, v in enumerate(vals):
+                if i not in index:
+                    continue
+                name, lo, hi = index[i]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f"{source}: {label} {name}: expected a finite number, got {v!r}")
+                if not lo <= v <= hi:
+                    raise ConfigError(f"{source}: {label} {name} {v:g} outside the declared range [{lo:g}, {hi:g}]")

@@ -1,0 +1,1 @@
+"""Tools over saved runs and genomes: evaluate, animate, viewer, report, plots."""

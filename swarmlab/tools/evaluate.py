@@ -1,0 +1,242 @@
+"""Score a saved controller over many spawn seeds.
+
+    python -m swarmlab.tools.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]
+
+PATH is a `best_genome.json` of a run (its run's `.hydra/config.yaml` supplies the
+settings it was trained with) or a TENNlab network JSON (scored with controller=snn at
+the default settings). Further `key=value` overrides apply on top, e.g.
+`controller.pre=5` or `world.n_agents=20`. Spawn seeds are first_seed .. first_seed+seeds-1
+(the default first_seed = 1 keeps the training spawn 0 out). Writes
+{"seeds": [...], "scores": [...], "mean": ..., "median": ..., "std": ...} to `output`.
+
+Default output name: `evaluation_<genome>_<seeds>[_from<first_seed>][_<hash of the
+overrides>].json`, so evaluating `best_network.json` beside `best_genome.json`, or with
+other settings, never overwrites another evaluation. It goes next to the genome when the
+genome sits in a run directory, else under `outputs/evaluations/` (a data folder is
+never written into). A genome of a run tracked in MLflow also logs the statistics to that
+run, as `eval_<name>_mean`, `_std`, `_median`, `_min`, `_max`, with the file as an artifact.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from swarmlab.core.errors import ConfigError
+from swarmlab.core.paths import genome_path as genome_path_of
+from swarmlab.run.validate import check_genome_data
+
+USAGE = "usage: python -m swarmlab.tools.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
+OWN_KEYS = ("genome", "seeds", "first_seed", "output")
+
+
+def split_arguments(argv: list[str], own_keys, usage: str, doc: str) -> tuple[dict, list[str]]:
+    """key=value arguments: the tool's own (genome required) and config overrides; -h prints doc."""
+    own, overrides = {}, []
+    for arg in argv:
+        if arg in ("-h", "--help"):
+            print(doc)
+            sys.exit(0)
+        if "=" not in arg:
+            raise ConfigError(f"argument {arg!r}: expected key=value; {usage}")
+        key, value = arg.split("=", 1)
+        (own.__setitem__(key, value) if key in own_keys else overrides.append(arg))
+    if "genome" not in own:
+        raise ConfigError(f"genome: missing; {usage}")
+    return own, overrides
+
+
+def parse(argv: list[str]) -> tuple[dict, list[str]]:
+    own, overrides = split_arguments(argv, OWN_KEYS, USAGE, __doc__)
+    for key, default in (("seeds", "100"), ("first_seed", "1")):
+        value = own.get(key, default)
+        if not value.isdigit() or (key == "seeds" and int(value) < 1):
+            raise ConfigError(f"{key}: expected a {'positive' if key == 'seeds' else 'non-negative'} integer, got {value!r}")
+        own[key] = int(value)
+    return own, overrides
+
+
+def load_genome_file(path: Path) -> dict:
+    if not path.is_file():
+        raise ConfigError(f"genome={path}: file not found")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"genome={path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"genome={path}: expected a JSON object (a genome or a TENNlab network)")
+    return data
+
+
+def compose_config(genome_path: Path, data: dict, overrides: list[str]):
+    """The run's own config when the genome sits in a run directory, else the defaults
+    (controller=snn for a TENNlab network); `key=value` / `group=option` overrides on top."""
+    from swarmlab.core.assembly import compose, run_config
+
+    run_dir = genome_path.parent
+    if (run_dir / ".hydra" / "config.yaml").is_file():
+        from omegaconf import OmegaConf
+
+        cfg = run_config(run_dir)
+        for o in overrides:
+            key, _, value = o.lstrip("+").partition("=")
+            if key in registry_groups() and "." not in key:
+                # a group choice replaces the whole group config with that option's defaults
+                cfg[key] = compose([f"{key}={value}"])[key]
+            else:
+                cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([f"{key}={value}"]))
+        return cfg
+    if "Nodes" in data and not any(o.startswith("controller=") for o in overrides):
+        overrides = ["controller=snn", *overrides]
+    return compose(overrides)
+
+
+def registry_groups() -> tuple[str, ...]:
+    from swarmlab.core.registry import GROUPS
+
+    return GROUPS
+
+
+def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
+    from swarmlab.core import assembly, registry
+
+    data = load_genome_file(genome_path)
+    cfg = compose_config(genome_path, data, overrides)
+    configs = assembly.component_configs(cfg)
+    episode = assembly.build_episode(configs)
+    check_genome_data(configs["controller"].name, data, str(genome_path))  # declared ranges, before any clipping
+    genome = episode.controller.genome_from_json(data, source=str(genome_path))
+    evaluator = registry.evaluators.build(configs["evaluator"])
+    t0 = time.perf_counter()
+    try:
+        result = evaluator.evaluate(episode, [genome], spawn_seeds=seeds)
+    finally:
+        evaluator.close()
+    from swarmlab.run.heldout import score_stats
+
+    scores = result.scores[0]
+    return {
+        "genome": str(genome_path),
+        "controller": configs["controller"].name,
+        "fitness": episode.fitness.label,
+        "seeds": seeds,
+        "scores": [float(s) for s in scores],
+        **score_stats(scores),
+        "wall_seconds": round(time.perf_counter() - t0, 3),
+    }
+
+
+def is_run_dir(directory: Path) -> bool:
+    return (Path(directory) / ".hydra" / "config.yaml").is_file()
+
+
+def default_output(genome_path: Path, seeds: int, first_seed: int, overrides: list[str]) -> Path:
+    """A name that says what was evaluated, how often and with which settings; in the run
+    directory when the genome belongs to one, else under outputs/evaluations/."""
+    import hashlib
+
+    name = f"evaluation_{genome_path.stem}_{seeds}"
+    if first_seed != 1:
+        name += f"_from{first_seed}"
+    if overrides:
+        name += "_" + hashlib.sha1("\n".join(sorted(overrides)).encode()).hexdigest()[:6]
+    directory = genome_path.parent if is_run_dir(genome_path.parent) else Path("outputs") / "evaluations"
+    return directory / f"{name}.json"
+
+
+def _store_candidates(uri: str, run_dir: Path) -> list[str]:
+    """A relative SQLite store is relative to where the run started: try the working
+    directory, then the run directory's ancestors."""
+    if not uri.startswith("sqlite:///") or Path(uri[len("sqlite:///"):]).is_absolute():
+        return [uri]
+    rel = Path(uri[len("sqlite:///"):])
+    dbs = [rel] + [parent / rel for parent in Path(run_dir).resolve().parents]
+    return [f"sqlite:///{db.resolve()}" for db in dbs if db.is_file()]
+
+
+def tracked_run(run_dir: Path):
+    """(client, run id) of the MLflow run that produced a run directory, or None."""
+    import pickle
+
+    from omegaconf import OmegaConf
+
+    from swarmlab.core.assembly import run_config
+    from swarmlab.run.tracking import MlflowConfig, resolve_uri
+
+    run_dir = Path(run_dir)
+    checkpoint = run_dir / "checkpoint.pkl"
+    if not is_run_dir(run_dir) or not checkpoint.is_file():
+        return None
+    try:
+        run_id = pickle.loads(checkpoint.read_bytes()).get("run_id")  # written by this run itself
+        cfg = run_config(run_dir)
+    except Exception:
+        return None
+    if not run_id or cfg.get("logger") is None or cfg.logger.get("name") != "mlflow":
+        return None
+    logger_cfg = MlflowConfig(**OmegaConf.to_container(cfg.logger, resolve=True))
+    from mlflow.tracking import MlflowClient
+
+    for uri in _store_candidates(resolve_uri(logger_cfg), run_dir):
+        try:
+            client = MlflowClient(tracking_uri=uri)
+            client.get_run(run_id)
+            return client, run_id
+        except Exception:
+            continue
+    return None
+
+
+def log_to_run(genome_path: Path, metrics: dict | None = None, files=()) -> str | None:
+    """Log numbers and files to the MLflow run of the genome's run directory, if it has one;
+    returns the run id (None when there is none or the store does not answer)."""
+    found = tracked_run(Path(genome_path).parent)
+    if found is None:
+        return None
+    client, run_id = found
+    try:
+        if metrics:
+            import time as _time
+
+            from mlflow.entities import Metric
+
+            ts = int(_time.time() * 1000)
+            client.log_batch(run_id, metrics=[Metric(k, float(v), ts, 0) for k, v in metrics.items()])
+        for f in files:
+            if Path(f).is_file():
+                client.log_artifact(run_id, str(f))
+    except Exception as exc:
+        print(f"note: not logged to MLflow run {run_id} ({type(exc).__name__})", file=sys.stderr)
+        return None
+    return run_id
+
+
+def main(argv: list[str] | None = None) -> None:
+    from swarmlab.core.files import atomic_write_json
+
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        own, overrides = parse(argv)
+        genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
+        seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
+        out = Path(own.get("output") or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
+        report = evaluate(genome_path, seeds, overrides)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(out, report)
+    except ConfigError as exc:
+        print(f"swarmlab.tools.evaluate: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except Exception as exc:  # Hydra override errors and the like: one line, non-zero
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"swarmlab.tools.evaluate: error: {msg}", file=sys.stderr)
+        sys.exit(2)
+    key = "eval_" + out.stem.removeprefix("evaluation_")
+    run_id = log_to_run(genome_path, {f"{key}_{k}": report[k] for k in ("mean", "std", "median", "min", "max")},
+                        files=[out])
+    print(f"{report['fitness']} over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, "
+          f"median {report['median']:.4f} -> {out}" + (f" (MLflow run {run_id})" if run_id else ""))
+
+
+if __name__ == "__main__":
+    main()
