@@ -50,6 +50,8 @@ class Aggregation(Fitness):
     kernel_module = __name__
     n_features = 1
     feature_names = ("second_moment",)
+    feature_units = ("diameters^2",)  # about 100 for a spread-out swarm: an axis of its own in the figure
+    thresholds = (0.95, 0.98)
 
     def __init__(self, cfg: AggregationConfig, world=None, **_):
         if world is not None:

@@ -33,6 +33,8 @@ class Dispersion(Fitness):
     kernel_module = __name__
     n_features = 1
     feature_names = ("nearest_error",)
+    feature_units = ("",)  # |d - target| / target: relative
+    thresholds = (0.95, 0.98)
 
     def __init__(self, cfg: DispersionConfig, world=None, **_):
         if world is not None:

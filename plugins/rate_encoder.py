@@ -47,6 +47,9 @@ class RateCode(Encoder):
     def kernel_params(self) -> np.ndarray:
         return np.array([self.cfg.cycles, *self.cfg.spikes], dtype=np.int64)
 
+    def input_labels(self) -> list[str]:
+        return [f"in0 ({'/'.join(str(s) for s in self.cfg.spikes)} spikes)"]  # per reading 0, 1, ...
+
 
 @njit(cache=True)
 def encode(p, h, inputs, offsets, charges):

@@ -17,7 +17,7 @@ from numba import njit
 from swarmlab.core.contracts import Sensor
 from swarmlab.core.errors import check
 from swarmlab.core.registry import sensors
-from swarmlab.components.sensors import sees
+from swarmlab.components.sensors import cone_polygons, sees
 
 
 @dataclass
@@ -41,6 +41,9 @@ class TwoZone(Sensor):
     def kernel_params(self) -> np.ndarray:
         half = self.cfg.fov / 2
         return np.array([self.cfg.range, self.cfg.near, math.cos(half), math.sin(half)])
+
+    def regions(self, x, y, heading) -> np.ndarray:
+        return cone_polygons(x, y, heading, self.cfg.range, self.cfg.fov)  # the whole cone, both zones
 
 
 @njit(cache=True)

@@ -47,6 +47,9 @@ class Vote(Decoder):
     def kernel_params(self) -> np.ndarray:
         return np.asarray(self.cfg.actions, dtype=np.float64).ravel()
 
+    def output_labels(self) -> list[str]:
+        return [f"out{o}: {v:+g}v {w:+g}w" for o, (v, w) in enumerate(self.cfg.actions)]  # its action
+
 
 @njit(cache=True)
 def decode(p, counts, v_max, w_max):

@@ -145,8 +145,7 @@ def validate_job(cfg) -> None:
     from swarmlab.core import assembly
     from swarmlab.run import validate
 
-    validate.preflight(cfg)
-    assembly.check_episode(assembly.component_configs(cfg))
+    assembly.check_episode(validate.preflight(cfg))  # the typed configs, converted once
 
 
 def check_choices(argv: list[str]) -> None:

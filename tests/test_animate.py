@@ -72,11 +72,14 @@ def test_side_panel_is_the_agents_own_network(snn):
     assert view.fired.shape == (rec.ticks, 7) and view.fired.any()
 
 
-def test_output_labels():
-    codec = {"v_pair": [0, 1], "w_pair": [2, 3], "sign_v": 1.0, "sign_w": 1.0}
-    assert animate.output_labels(codec, 4) == ["out0: -v", "out1: +v", "out2: -w", "out3: +w"]
-    assert animate.output_labels({**codec, "sign_w": -1.0}, 4)[2:] == ["out2: +w", "out3: -w"]
-    assert animate.output_labels(None, 2) == ["out0", "out1"]
+def test_output_labels(snn):
+    """The decoder's labels of its outputs, as the panel draws them."""
+    from swarmlab.components.decoders import RateConfig, RateDecoder
+
+    assert RateDecoder(RateConfig()).output_labels() == ["out0: -v", "out1: +v", "out2: -w", "out3: +w"]
+    assert RateDecoder(RateConfig(sign_w=-1.0)).output_labels()[2:] == ["out2: +w", "out3: -w"]
+    assert snn[2].codec["output_labels"] == ["out0: -v", "out1: +v", "out2: -w", "out3: +w"]
+    assert snn[2].codec["input_labels"] == ["in0 (h=0)", "in1 (h=1)"]
 
 
 def test_layout_inputs_top_outputs_bottom(snn):
@@ -142,7 +145,7 @@ def test_animate_bad_input_one_line(tmp_path, capsys, shared_data_module):
         with pytest.raises(SystemExit) as e:
             animate.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
-        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.tools.animate: error: "), err
+        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab-animate: error: "), err
 
 
 @pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")), reason="needs Xvfb and xdotool")

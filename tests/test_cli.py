@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import run_cli
+from conftest import SMOKE, run_cli
 
 
 def _run_dir(base: Path) -> Path:
@@ -39,7 +39,7 @@ def test_main_job_smoke_and_evaluate(tmp_path):
 
 
 def test_same_seed_same_run(tmp_path):
-    args = ["epochs=2", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "seed=0", "progress=false", "logger=none"]
+    args = [*SMOKE, "epochs=2", "optimizer.popsize=6", "seed=0"]
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir(), b.mkdir()
     assert run_cli(args, cwd=a).returncode == 0
@@ -82,8 +82,7 @@ def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
 
     (tmp_path / "plugins").mkdir()
     shutil.copy(ROOT / "plugins" / "dispersion.py", tmp_path / "plugins" / "dispersion.py")
-    r = run_cli(["fitness=dispersion", "fitness.target=0.4", "epochs=2", "optimizer.popsize=6",
-                 "world.ticks=100", "fitness.window=50", "progress=false", "logger=none"], cwd=tmp_path)
+    r = run_cli([*SMOKE, "fitness=dispersion", "fitness.target=0.4", "epochs=2", "optimizer.popsize=6"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
     assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best_fitness"] <= 1
@@ -93,8 +92,7 @@ def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
 
 def test_resume_alone_replays_the_runs_own_overrides(tmp_path):
     """`resume=DIR` with no other overrides continues DIR's run in DIR, with DIR's settings."""
-    args = ["optimizer.popsize=5", "world.ticks=60", "fitness.window=30", "seed=4", "checkpoint_every=1",
-            "logger=none", "figures=false", "progress=false"]
+    args = [*SMOKE, "optimizer.popsize=5", "seed=4", "checkpoint_every=1"]
     a, b = tmp_path / "a", tmp_path / "b"
     a.mkdir(), b.mkdir()
     assert run_cli([*args, "epochs=3"], cwd=a).returncode == 0

@@ -5,7 +5,9 @@ import sys
 
 import pytest
 
-TINY = ["epochs=1", "optimizer.popsize=4", "world.ticks=20", "fitness.window=10", "figures=false", "progress=false"]
+from conftest import SMOKE
+
+TINY = [*SMOKE, "logger=mlflow", "optimizer.popsize=4"]
 
 
 @pytest.mark.slow

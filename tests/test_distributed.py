@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import SMOKE, run_cli
 from helpers import episode_for
 from swarmlab.core import registry
 
@@ -28,8 +28,7 @@ def test_dask_local_cluster_matches_local(tmp_path):
 def test_submitit_local_sweep(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     r = run_cli(["-m", "seed=0,1", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
-                 "epochs=2", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false",
-                 "logger=none"], cwd=tmp_path, timeout=600)
+                 *SMOKE, "epochs=2", "optimizer.popsize=6"], cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stderr
     summaries = [json.loads(p.read_text()) for p in tmp_path.glob("outputs/sweeps/*/*/*/summary.json")]
     assert sorted(s["seed"] for s in summaries) == [0, 1]

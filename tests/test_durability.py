@@ -6,13 +6,13 @@ import stat
 
 import pytest
 
+from conftest import SMOKE, smoke_settings
 from helpers import compose_cfg
 from swarmlab.run import experiment, rundir
 from swarmlab.core.errors import ConfigError
 from swarmlab.core.files import LineLog, atomic_write_json
 
-TINY = ["optimizer.popsize=6", "world.ticks=60", "fitness.window=30", "progress=false", "figures=false",
-        "logger=none", "checkpoint_every=1"]
+TINY = [*SMOKE, "optimizer.popsize=6", "checkpoint_every=1"]
 
 
 def usual_mode() -> int:
@@ -95,8 +95,7 @@ def test_outputs_have_the_usual_permissions(tmp_path):
 
 
 def test_snn_run_outputs_share_one_mode(tmp_path):
-    cfg = compose_cfg(["experiment=paper_snn", "optimizer.population_size=6", "epochs=1", "world.ticks=60",
-                       "fitness.window=30", "progress=false", "figures=false", "logger=none"])
+    cfg = compose_cfg(["experiment=paper_snn", *smoke_settings(), "optimizer.population_size=6", "eval_seeds=2"])
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     experiment.run(cfg, run_dir)

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, SMOKE, run_cli
 from swarmlab.components.world import PlaneWorld, WorldConfig, resolve_collisions
 
 SOURCES = ROOT / "tests" / "data" / "extension_plugins"
-TINY = ["world.ticks=60", "epochs=1", "logger=none", "figures=false", "progress=false", "evaluator.threads=1"]
+TINY = [*SMOKE, "evaluator.threads=1"]  # 60 ticks: counted_ring_score's default
 
 
 def plugin_dir(tmp_path: Path, *modules: str) -> Path:

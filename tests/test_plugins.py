@@ -10,7 +10,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, SMOKE, run_cli
 
 sys.path.insert(0, str(ROOT / "plugins"))
 import aggregation  # noqa: E402
@@ -264,8 +264,7 @@ def test_plugins_load_in_worker_processes(tmp_path, evaluator):
     gives the local evaluator's fitnesses to the bit."""
     if "evaluator=dask" in evaluator:
         pytest.importorskip("distributed")
-    args = ["fitness=aggregation", "epochs=1", "optimizer.popsize=6", "world.ticks=60", "fitness.window=30",
-            "logger=none", "figures=false", "progress=false"]
+    args = [*SMOKE, "fitness=aggregation", "optimizer.popsize=6"]
     env = {"SWARMLAB_PLUGINS": str(ROOT / "plugins")}
     hist = {}
     for name, extra in (("local", []), ("workers", evaluator)):
@@ -279,8 +278,7 @@ def test_plugins_load_in_worker_processes(tmp_path, evaluator):
 
 def test_evaluate_and_plots_on_a_plugin_run(tmp_path):
     env = {"SWARMLAB_PLUGINS": str(ROOT / "plugins")}
-    r = run_cli(["fitness=dispersion", "epochs=2", "optimizer.popsize=4", "world.ticks=60", "fitness.window=30",
-                 "logger=none", "figures=false", "progress=false"], cwd=tmp_path, env=env)
+    r = run_cli([*SMOKE, "fitness=dispersion", "epochs=2", "optimizer.popsize=4"], cwd=tmp_path, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     run = next(tmp_path.glob("outputs/runs/*/*"))
     genome = run / "best_genome.json"

@@ -164,7 +164,7 @@ def test_report_bad_input_one_line(tmp_path, capsys):
         with pytest.raises(SystemExit) as e:
             report.main(argv)
         err = capsys.readouterr().err.strip().splitlines()
-        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab.tools.report: error: "), err
+        assert e.value.code == 2 and len(err) == 1 and err[0].startswith("swarmlab-report: error: "), err
 
 
 def test_per_run_figures(sweep):

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from conftest import run_cli
+from conftest import SMOKE, run_cli
 
-SMALL = ["epochs=3", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false", "eval_seeds=4"]
+SMALL = [*SMOKE, "logger=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true", "eval_seeds=4"]
 
 
 def client(tmp_path):
@@ -23,7 +23,8 @@ def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
     assert " INFO " not in out and "Creating initial MLflow database" not in out  # quiet by default
     table = out[out.index("sweep of 2 runs"):].splitlines()
     assert table[1].split()[:3] == ["job", "run", "best"] and len(table) == 4
-    assert table[2].split()[1].startswith("symbolic-cmaes/s0/") and table[3].split()[1].startswith("symbolic-cmaes/s1/")
+    assert table[2].split()[1].startswith("smoke/symbolic-cmaes/s0/")  # the preset names the runs
+    assert table[3].split()[1].startswith("smoke/symbolic-cmaes/s1/")
 
     c = client(tmp_path)
     runs = c.search_runs([c.get_experiment_by_name("swarmlab").experiment_id])
@@ -37,7 +38,7 @@ def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
     r = run_cli([f"parent={parent.info.run_id}", "out=outputs/report"], cwd=tmp_path, module="swarmlab.tools.report",
                 timeout=600)
     assert r.returncode == 0, r.stderr
-    assert "| symbolic-cmaes | 2 |" in r.stdout
+    assert "| smoke/symbolic-cmaes | 2 |" in r.stdout
     logged = {a.path for a in c.list_artifacts(parent.info.run_id, "report")}
     assert {"report/best_fitness.png", "report/heldout.png", "report/comparison.md", "report/comparison.csv"} <= logged
 

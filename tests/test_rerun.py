@@ -10,10 +10,10 @@ import time
 
 import pytest
 
-from conftest import run_cli
+from conftest import SMOKE, run_cli
 from swarmlab.run import rundir
 
-TINY = ["optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false", "figures=false", "seed=1"]
+TINY = [*SMOKE, "logger=mlflow", "optimizer.popsize=6", "seed=1"]  # MLflow: each step logged once
 VOLATILE = {"sim_seconds", "opt_seconds", "epoch_seconds", "wall_seconds"}
 
 

@@ -4,9 +4,9 @@ import shutil
 
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, SMOKE, run_cli, smoke_settings
 
-TINY = ["epochs=1", "world.ticks=60", "fitness.window=30", "figures=false", "progress=false"]
+TINY = [*SMOKE, "logger=mlflow"]  # the sweeps are tracked
 
 
 def store(tmp_path):
@@ -34,7 +34,7 @@ def test_range_sweep_records_one_parent_and_a_child_per_job(tmp_path):
 
 def test_every_experiment_preset_runs(tmp_path):
     """`experiment=glob(*)`: every preset, built-in and plugin, smoke-runs as one sweep."""
-    r = run_cli(["-m", "experiment=glob(*)", "logger=none", *TINY], cwd=tmp_path,
+    r = run_cli(["-m", "experiment=glob(*)", *smoke_settings()], cwd=tmp_path,
                 env={"SWARMLAB_PLUGINS": str(ROOT / "plugins")})
     assert r.returncode == 0, r.stderr[-2000:]
     presets = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
@@ -51,7 +51,8 @@ def test_every_experiment_preset_runs(tmp_path):
     (["experiment=glob(paper_*)", "optimizer.popsize=5"], "optimizer.popsize"),
 ])
 def test_a_bad_job_fails_before_any_job_runs(tmp_path, args, needle):
-    r = run_cli(["-m", *args, *TINY], cwd=tmp_path)
+    tiny = smoke_settings() if any(a.startswith("experiment=") for a in args) else TINY  # the slot is taken
+    r = run_cli(["-m", *args, *tiny], cwd=tmp_path)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr[-2000:]
     assert not (tmp_path / "outputs").exists()  # no job ran, no directory, no store
@@ -77,7 +78,7 @@ def test_submitit_sweep_from_a_checkout_with_plugins(tmp_path):
 
 def test_optuna_sweep_six_trials(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_optuna_sweeper")
-    r = run_cli(["-m", "hydra/sweeper=cmaes_search", "hydra.sweeper.n_trials=6", "epochs=2", *TINY[1:]],
+    r = run_cli(["-m", "hydra/sweeper=cmaes_search", "hydra.sweeper.n_trials=6", *TINY, "epochs=2"],
                 cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     runs, parents, children = store(tmp_path)

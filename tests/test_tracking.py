@@ -5,9 +5,9 @@ import stat
 
 import pytest
 
-from conftest import run_cli
+from conftest import SMOKE, run_cli
 
-SMALL = ["epochs=3", "optimizer.popsize=6", "world.ticks=100", "fitness.window=50", "progress=false"]
+SMALL = [*SMOKE, "logger=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true"]  # figures/ is an artifact
 
 
 def client(tmp_path):

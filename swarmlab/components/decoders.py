@@ -60,9 +60,14 @@ class RateDecoder(Decoder):
         c = self.cfg
         return np.array([c.cycles, *c.v_pair, *c.w_pair, c.sign_v, c.sign_w, c.levels], dtype=np.float64)
 
-    def decode_counts(self, counts, v_max: float, w_max: float) -> tuple[float, float]:
-        """One tick's counts -> (v, w), from Python (the compiled `decode` itself)."""
-        return decode(self.kernel_params(), np.asarray(counts, dtype=np.int64), v_max, w_max)
+    def output_labels(self) -> list[str]:
+        """Each output's contribution to v and w: with the pairs (0, 1), (2, 3), out0 '-v',
+        out1 '+v', out2 '-w', out3 '+w' (signs follow sign_v / sign_w)."""
+        labels = [f"out{o}" for o in range(self.n_outputs)]
+        for pair, name, sign in ((self.cfg.v_pair, "v", self.cfg.sign_v), (self.cfg.w_pair, "w", self.cfg.sign_w)):
+            for o, s in ((pair[1], sign), (pair[0], -sign)):
+                labels[o] = f"out{o}: {'+' if s > 0 else '-'}{name}"
+        return labels
 
 
 @njit(cache=True, inline="always")  # into decode

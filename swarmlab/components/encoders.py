@@ -48,6 +48,9 @@ class OneHotEncoder(Encoder):
     def kernel_params(self) -> np.ndarray:
         return np.array([self.cfg.cycles, self.charge], dtype=np.int64)
 
+    def input_labels(self) -> list[str]:
+        return [f"in{k} (h={k})" for k in range(self.n_inputs)]  # input k spikes while the reading is k
+
 
 @njit(cache=True, inline="always")  # into the controller's act: no call, no reference counts
 def encode(p, h, inputs, offsets, charges):

@@ -43,6 +43,8 @@ class Circliness(Fitness):
     kernel_module = "swarmlab.components.fitness"
     n_features = 2
     feature_names = ("fatness", "tangentness")
+    feature_units = ("", "")  # both fractions in [0, 1]
+    thresholds = (0.95, 0.98)  # near-perfect mills: the report gives the epochs to reach them
 
     def __init__(self, cfg: CirclinessConfig, world=None, **_):
         if world is not None:

@@ -75,6 +75,21 @@ class BinaryCone(Sensor):
             self._params = np.concatenate([head, cone_cells(self.cfg.range, half, self.radius)])
         return self._params
 
+    def regions(self, x, y, heading) -> np.ndarray:
+        return cone_polygons(x, y, heading, self.cfg.range, self.cfg.fov)
+
+
+def cone_polygons(x, y, heading, rng: float, fov: float, points: int = 9) -> np.ndarray:
+    """The cones of agents at (x, y) facing `heading`, out to `rng` m with total opening `fov`:
+    [n, points + 1, 2], the apex then `points` points along the far arc (for drawing)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    a = np.asarray(heading, dtype=float)[:, None] + np.linspace(-fov / 2, fov / 2, points)[None, :]
+    polys = np.empty((x.shape[0], points + 1, 2))
+    polys[:, 0, 0], polys[:, 0, 1] = x, y
+    polys[:, 1:, 0] = x[:, None] + rng * np.cos(a)
+    polys[:, 1:, 1] = y[:, None] + rng * np.sin(a)
+    return polys
+
 
 @njit(cache=True, inline="always")
 def _mix64(z):

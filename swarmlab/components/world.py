@@ -63,6 +63,15 @@ class PlaneWorld(World):
         self.ticks = cfg.ticks
         self.radius = cfg.agent_radius
         self.spawn_seeds = list(cfg.spawn_seeds)
+        self.extent = cfg.arena_size
+
+    def preflight(self) -> None:
+        # random sequential placement of discs in a square jams near 55 % cover: refuse well before that
+        n, r, side = self.n_agents, self.radius, self.cfg.arena_size
+        cover = n * math.pi * r * r / (side * side)
+        if cover > 0.45:
+            raise ConfigError(f"world.arena_size: {n} agents of radius {r} m cover {cover:.0%} of a {side} m square; "
+                              f"they do not fit without overlap (at most 45 %)")
 
     def kernel_params(self) -> np.ndarray:
         """[r, passes, grid cell side, skin of the neighbour list] (`resolve_collisions_grid`)."""

@@ -4,23 +4,30 @@ Every entry point (the run, `swarmlab.tools.evaluate`, `swarmlab.tools.plots`, e
 the sweep callback, the benchmarks) builds its components here and nowhere else:
 
 - `compose(overrides)`: Hydra's composition of the config tree (built-in and plugin options);
-- `component_configs(cfg)`: the typed, validated dataclass config of every group;
+- `typed_config(cfg)`: the one typed run config (`SwarmlabConfig`), built once from the whole
+  composed config: top-level settings checked, every group its validated dataclass instance,
+  interpolations resolved across groups (`fitness.window=${world.ticks}`);
+- `component_configs(cfg)`: the groups of that typed config, by group name;
 - `check_compatible(configs)`: an optimiser and a controller that take the same genomes;
 - `build_episode(configs)`: world, dynamics, sensor, encoder, decoder, controller and
-  fitness wired into one compiled `Episode`;
+  fitness wired into one compiled `Episode`, each built with the components before it as
+  its context (`swarmlab.core.contracts`);
 - `episode_from_spec(spec)`: the same in a worker process, from a plain-dict spec;
 - `load_run(run_dir)`: a finished or interrupted run's config, episode and best genome.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from swarmlab.core import registry
+from swarmlab.core.config import SwarmlabConfig
 from swarmlab.core.episode import Episode
 from swarmlab.core.errors import ConfigError
 
@@ -53,16 +60,33 @@ def group_options(group: str) -> list[str]:
     return sorted(o for o in options if not o.startswith("base_"))
 
 
-def component_configs(cfg: DictConfig) -> dict[str, Any]:
-    """Typed (validated) dataclass config of every group; raises ConfigError naming the field."""
-    from swarmlab.core.config import SwarmlabConfig
-
-    SwarmlabConfig(seed=cfg.seed, epochs=cfg.epochs, checkpoint_every=cfg.checkpoint_every)
-    out = {}
+def typed_config(cfg: DictConfig) -> SwarmlabConfig:
+    """The one typed run config of a composed config, built once: a `SwarmlabConfig` whose
+    top-level settings are checked and whose group fields hold each group's validated
+    dataclass instance (None for a group the config leaves out). Interpolations resolve
+    against the whole config (`registry.typed_groups`); a one-line ConfigError names the field."""
+    top = {}
+    for f in dataclasses.fields(SwarmlabConfig):
+        if f.name in registry.REGISTRIES or f.name not in cfg:
+            continue
+        try:
+            value = cfg[f.name]
+            if isinstance(value, (DictConfig, ListConfig)):
+                value = OmegaConf.to_container(value, resolve=True)
+        except OmegaConfBaseException as exc:
+            raise ConfigError(registry.one_line(exc, f.name)) from None
+        top[f.name] = value
+    run = SwarmlabConfig(**top)
+    groups = registry.typed_groups(cfg)
     for group in registry.GROUPS:
-        if group in cfg and cfg[group] is not None:
-            out[group] = registry.REGISTRIES[group].config_object(cfg[group])
-    return out
+        setattr(run, group, groups.get(group))
+    return run
+
+
+def component_configs(cfg: DictConfig) -> dict[str, Any]:
+    """Typed (validated) dataclass config of every group the config has (`typed_config`'s groups)."""
+    run = typed_config(cfg)
+    return {g: getattr(run, g) for g in registry.GROUPS if getattr(run, g) is not None}
 
 
 def check_compatible(configs: dict[str, Any]) -> None:
@@ -78,16 +102,13 @@ def check_compatible(configs: dict[str, Any]) -> None:
 
 
 def build_components(configs: dict[str, Any]) -> dict[str, Any]:
-    """The episode's components, each built through its registry with its group's context."""
+    """The episode's components in the data path's order (`EPISODE_GROUPS`), each built through its
+    registry with the components built before it as its context, by group name (a fitness may
+    take `world` and `dynamics`; each holds its typed config as `.cfg`). A component gets the
+    names its constructor lists, all of them with `**kwargs` (`registry.accepted_context`)."""
     c: dict[str, Any] = {}
-    c["world"] = registry.worlds.build(configs["world"])
-    c["dynamics"] = registry.dynamics.build(configs["dynamics"])
-    c["sensor"] = registry.sensors.build(configs["sensor"], world=c["world"])
-    c["encoder"] = registry.encoders.build(configs["encoder"], sensor=c["sensor"])
-    c["decoder"] = registry.decoders.build(configs["decoder"], dynamics=c["dynamics"])
-    c["controller"] = registry.controllers.build(configs["controller"], dynamics=c["dynamics"], sensor=c["sensor"],
-                                                 encoder=c["encoder"], decoder=c["decoder"])
-    c["fitness"] = registry.fitnesses.build(configs["fitness"], world=c["world"])
+    for group in EPISODE_GROUPS:
+        c[group] = registry.REGISTRIES[group].build(configs[group], **c)
     return c
 
 

@@ -13,6 +13,10 @@ from swarmlab.core.errors import check
 
 @dataclass
 class SwarmlabConfig:
+    """The run's schema (top of `conf/config.yaml`) and its one typed config: `assembly.typed_config`
+    builds an instance from the whole composed config, once, with every group field holding that
+    group's validated dataclass instance and every interpolation resolved across groups."""
+
     seed: int = 0  # optimiser seed (spawn seeds live in world.spawn_seeds)
     epochs: int = 1000  # at most this many epochs
     max_episodes: int = 0  # stop before an epoch that could take the run past this many training episodes (0: no limit)

@@ -2,11 +2,23 @@
 
 A component is a class registered under a name with a config dataclass
 (`@registry.<group>.register(name, Config)`). The builder (`swarmlab.core.assembly`) makes it
-with `Class(cfg, **context)`; the context each group receives is listed below. The base
-classes here give the defaults; a component may subclass them or provide the same
-attributes itself. `register` checks the class attributes, and the compiled parts of the
-episode groups are checked once their module has finished importing; a violation is
-refused in one line naming the component and the missing part.
+with `Class(cfg, **context)`:
+
+- `cfg` is the group's typed dataclass instance, converted once from the whole composed config
+  (`assembly.typed_config`): its values may interpolate any other group's (`window: ${world.ticks}`
+  in a preset or on the command line, `dt: float = "${dynamics.dt}"` as a dataclass default) and
+  arrive resolved and validated;
+- the context of an episode component is every component built before it in the data path
+  (world, dynamics, sensor, encoder, decoder, controller, fitness), by group name, each holding
+  its own typed config as `.cfg` (a fitness may read `dynamics.cfg.dt`, or the contract's
+  `dynamics.v_max`). A constructor gets the names it lists, all of them with `**kwargs`; a
+  component reads another group through its context, never through raw config keys.
+
+The context each group receives is listed below. The base classes here give the defaults;
+a component may subclass them or provide the same attributes itself. `register` checks the
+class attributes, and the compiled parts of the episode groups are checked once their module
+has finished importing; a violation is refused in one line naming the component and the
+missing part.
 
 Compiled parts (plain `@njit` functions, defined in the component's `kernel_module`) and
 their exact signatures, as the generated episode kernel calls them once per tick for all
@@ -78,20 +90,26 @@ class World(KernelPart):
     provides = ("n_agents", "ticks", "radius", "spawn_seeds")
     stateful: bool = False
     kernel_functions = ("collide",)
+    extent: float = 0.0  # how far (m) from the origin agents may start; preflight adds the dynamics' reach
 
     def spawn(self, seeds) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def preflight(self) -> None:
+        """The world's own checks of its sizes, run before a job starts (`swarmlab.run.validate`),
+        before its spawn is tried: a one-line `ConfigError` naming the field, e.g. more agents
+        than fit in the spawn region. Default: none."""
+
 
 class Dynamics(KernelPart):
-    """Motion. Context: none. Must set `v_max` (m/s) and `w_max` (rad/s), the controls' ranges."""
+    """Motion. Context: `world`. Must set `v_max` (m/s) and `w_max` (rad/s), the controls' ranges."""
 
     provides = ("v_max", "w_max")
     kernel_functions = ("step",)
 
 
 class Sensor(KernelPart):
-    """Sensing. Context: `world`. Readings are integers 0 .. n_values - 1. `memory`: int64
+    """Sensing. Context: `world`, `dynamics`. Readings are integers 0 .. n_values - 1. `memory`: int64
     words per agent the episode keeps for `sense` across ticks (0: `sense` gets no memory).
     `stateful`: the kernel module also defines `init(p, n) -> state` for `sense`."""
 
@@ -100,25 +118,59 @@ class Sensor(KernelPart):
     stateful: bool = False
     kernel_functions = ("sense",)
 
+    def regions(self, x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray | None:
+        """What each agent at (x, y) facing `heading` (rad) senses, as one polygon per agent,
+        [n, k, 2] in m, drawn around the agents in the animation. Default: None (not drawn)."""
+        return None
+
 
 class Encoder(KernelPart):
-    """Reading -> input spikes for one tick (SNN controllers). Context: `sensor`.
+    """Reading -> input spikes for one tick (SNN controllers). Context: `world`, `dynamics`, `sensor`.
     Must set `n_inputs` (input neurons) and `max_spikes` (most spikes one encode writes)."""
 
     provides = ("n_inputs", "max_spikes")
     kernel_functions = ("encode",)
 
+    def spikes(self, h: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The input spikes of reading h, from Python: (inputs, offsets, charges), int64 arrays of
+        one length, as the compiled `encode` writes them; what a traced network is fed
+        (`swarmlab.snn.inspect.trace`, the animation's network panel). Default: `encode` itself."""
+        from importlib import import_module
+
+        encode = import_module(self.kernel_module).encode
+        size = max(1, int(self.max_spikes))
+        inputs, offsets, charges = (np.zeros(size, np.int64) for _ in range(3))
+        k = int(encode(self.kernel_params(), int(h), inputs, offsets, charges))
+        return inputs[:k].copy(), offsets[:k].copy(), charges[:k].copy()
+
+    def input_labels(self) -> list[str]:
+        """A label per input neuron, for the animation's network panel. Default: `in0`, `in1`, ..."""
+        return [f"in{k}" for k in range(int(self.n_inputs))]
+
 
 class Decoder(KernelPart):
-    """Output fire counts -> controls (SNN controllers). Context: `dynamics`.
+    """Output fire counts -> controls (SNN controllers). Context: `world`, `dynamics`, `sensor`,
+    `encoder`.
     Must set `n_outputs` (output neurons) and `window` (counting cycles per tick)."""
 
     provides = ("n_outputs", "window")
     kernel_functions = ("decode",)
 
+    def decode_counts(self, counts, v_max: float, w_max: float) -> tuple[float, float]:
+        """One tick's output counts -> (v, w), from Python. Default: the compiled `decode` itself."""
+        from importlib import import_module
+
+        decode = import_module(self.kernel_module).decode
+        return decode(self.kernel_params(), np.asarray(counts, dtype=np.int64), v_max, w_max)
+
+    def output_labels(self) -> list[str]:
+        """A label per output neuron (what it does to the controls), for the animation's network
+        panel. Default: `out0`, `out1`, ..."""
+        return [f"out{o}" for o in range(int(self.n_outputs))]
+
 
 class Controller(KernelPart):
-    """Genome -> per-robot behaviour. Context: `dynamics`, `sensor`, `encoder`, `decoder`.
+    """Genome -> per-robot behaviour. Context: `world`, `dynamics`, `sensor`, `encoder`, `decoder`.
 
     `genome_kind` names what its genomes are ("vector", "network"); an optimiser of the same
     kind evolves them. With `uses_codec`, the kernel module defines `make_act(encode, decode)`
@@ -148,6 +200,33 @@ class Controller(KernelPart):
         """Write extra files for the best genome (an SNN's TENNlab network); returns their paths."""
         return []
 
+    @classmethod
+    def claims_file(cls, data: Any) -> bool:
+        """Whether a genome file (parsed JSON) found outside a run directory is this controller's
+        own format, so that the tools (evaluate, animate) pick this controller for it when no
+        `controller=` is given. Default: False."""
+        return False
+
+    def check_genome_data(self, data: Any, source: str) -> None:
+        """Checks of a genome file's parsed JSON before `genome_from_json` (which may clip or
+        convert): types and the ranges the file or the controller declares; a one-line
+        `ConfigError` naming `source` and the part. Default: none."""
+
+    @classmethod
+    def cost(cls, configs: dict, n_agents: int) -> dict:
+        """This controller's part of an epoch's cost, for the preflight estimate
+        (`swarmlab.run.validate.estimate`), from the run's group configs before anything is built:
+        `task_bytes` (memory per episode task, on each core), `genome_bytes` (per genome of the
+        population) and `agent_tick_seconds` (compiled work per agent and tick, one core).
+        Default: none beyond the episode's own arrays and sensing."""
+        return {"task_bytes": 0, "genome_bytes": 0, "agent_tick_seconds": 0.0}
+
+    def trace(self, genome: Any, readings) -> Any:
+        """What a network genome did inside one agent that acted on `readings` (one per tick), for
+        the animation's network panel: a `swarmlab.snn.inspect.Trace` (every neuron's spikes
+        and charges per cycle, the output counts per tick). Default: None (no trace)."""
+        return None
+
     def genome_key(self, genome: Any) -> bytes:
         """Bytes equal for two genomes exactly when the kernel sees them alike (the score cache's
         key). Default: `kernel_params([genome])`, every array's dtype, shape and contents; a
@@ -161,10 +240,15 @@ class Controller(KernelPart):
 
 
 class Fitness(KernelPart):
-    """Per-tick features and their reduction to a score (higher is better). Context: `world`.
-    Must set `n_features`; `reduce(series [..., T, n_features]) -> scores [...]`."""
+    """Per-tick features and their reduction to a score (higher is better). Context: `world`,
+    `dynamics`, `sensor`, `encoder`, `decoder`, `controller`. Must set `n_features`;
+    `reduce(series [..., T, n_features]) -> scores [...]`."""
 
     feature_names: tuple[str, ...] = ()
+    # the unit of each feature ("m", "diameters^2"; "" or missing: a plain number such as a
+    # fraction): the episode figure draws the features of each unit on an axis of their own
+    feature_units: tuple[str, ...] = ()
+    thresholds: tuple[float, ...] = ()  # scores whose first epoch the report gives (epochs to reach)
     required = ("kernel_module", "reduce")
     provides = ("n_features",)
     kernel_functions = ("tick",)

@@ -16,15 +16,23 @@ Registering checks the class against its group's contract (`swarmlab.core.contra
 compiled parts are checked once the registering module has finished importing. The
 built-ins and every plugin are loaded in one place, `load_components()`, on the first
 lookup, so no entry point can forget the plugins.
+
+A composed config becomes typed once, on the whole of it (`typed_groups`): each group's
+dataclass instance resolves its interpolations against every other group, so
+`fitness.window=${world.ticks}` and a dataclass default `dt: float = "${dynamics.dt}"` work
+on the command line, in presets and in plugins alike.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
+import inspect
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
+from omegaconf.errors import OmegaConfBaseException
 
 from swarmlab.core import contracts
 from swarmlab.core.errors import ConfigError
@@ -87,10 +95,14 @@ class Registry:
             ) from None
 
     def config_object(self, cfg: Any) -> Any:
-        """The typed dataclass instance of a composed group config (runs its validation)."""
+        """The typed dataclass instance of one group's config (runs its validation). The group of a
+        composed config resolves against the whole config it belongs to (`typed_groups`); a
+        mapping on its own resolves against itself alone."""
         if isinstance(cfg, DictConfig):
-            entry = self.entry(str(cfg.get("name")))
-            obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(entry.config), cfg))
+            parent = cfg._get_parent()
+            if not (isinstance(parent, DictConfig) and cfg._key() == self.group):
+                parent = OmegaConf.create({self.group: cfg})
+            obj = typed_groups(parent, [self.group])[self.group]
         elif dataclasses.is_dataclass(cfg):
             obj = cfg
         elif isinstance(cfg, dict):
@@ -103,7 +115,7 @@ class Registry:
     def build(self, cfg: Any, **context: Any) -> Any:
         obj = self.config_object(cfg)
         entry = self.entry(obj.name)
-        component = entry.cls(obj, **context)
+        component = entry.cls(obj, **accepted_context(entry.cls, context))
         missing = [a for a in contracts.CONTRACTS[self.group].provides if not hasattr(component, a)]
         if missing:
             raise ConfigError(f"{entry.origin}: {self.group}={entry.name} ({entry.cls.__name__}) does not set "
@@ -136,6 +148,70 @@ class Registry:
 
 GROUPS = tuple(contracts.CONTRACTS)
 REGISTRIES: dict[str, Registry] = {g: Registry(g) for g in GROUPS}
+
+
+def accepted_context(cls: type, context: dict[str, Any]) -> dict[str, Any]:
+    """The part of the builder's context a component's constructor takes: all of it when it
+    accepts `**kwargs`, else the names it lists (so offering more context breaks no component)."""
+    try:
+        params = inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return context
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return context
+    return {k: v for k, v in context.items() if k in params}
+
+
+def one_line(exc: BaseException, group: str = "") -> str:
+    """An OmegaConf error in one line naming the field: `fitness.window: Interpolation key ... not found`."""
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return f"{group}: {type(exc).__name__}" if group else type(exc).__name__
+    key = next((ln.split(":", 1)[1].strip() for ln in lines[1:] if ln.startswith("full_key:")), "")
+    if group and not (key == group or key.startswith(group + ".")):
+        key = f"{group}.{key}" if key else group  # a key of the group's own dataclass
+    return f"{key}: {lines[0]}" if key else lines[0]
+
+
+def typed_groups(cfg: DictConfig, groups: Iterable[str] | None = None) -> dict[str, Any]:
+    """Each group of a composed config (every group it has, or those named) as its dataclass
+    instance, converted once on the whole config: interpolations resolve against every group
+    (`${world.ticks}`), dataclass defaults included (`dt: float = "${dynamics.dt}"`), and each
+    dataclass runs its validation. A group that is not typed yet (a YAML option without a
+    schema, a config read back from a run directory) is first laid over its dataclass's
+    defaults, in a copy of the whole config; `cfg` itself is never changed. Raises a one-line
+    ConfigError naming the field."""
+    load_components()
+    names = [g for g in (GROUPS if groups is None else groups) if g in cfg]
+    entries: dict[str, Entry] = {}
+    for g in names:
+        try:
+            node = cfg[g]
+            if node is None:
+                continue
+            if not isinstance(node, DictConfig):
+                raise ConfigError(f"{g}: expected a config mapping, got {type(node).__name__}")
+            entries[g] = REGISTRIES[g].entry(str(node.get("name")))
+        except OmegaConfBaseException as exc:
+            raise ConfigError(one_line(exc, g)) from None
+    root = cfg
+    untyped = [g for g, e in entries.items() if OmegaConf.get_type(cfg[g]) is not e.config]
+    if untyped:
+        root = copy.deepcopy(cfg)
+        with read_write(root), open_dict(root):
+            for g in untyped:
+                try:
+                    root[g] = OmegaConf.merge(OmegaConf.structured(entries[g].config), root[g])
+                except OmegaConfBaseException as exc:
+                    raise ConfigError(one_line(exc, g)) from None
+    out = {}
+    for g in entries:
+        try:
+            out[g] = OmegaConf.to_object(root[g])
+        except OmegaConfBaseException as exc:
+            raise ConfigError(one_line(exc, g)) from None
+    return out
+
 
 _LOADING = False
 

@@ -20,7 +20,6 @@ to them too.
 """
 from __future__ import annotations
 
-import math
 import os
 import re
 from pathlib import Path
@@ -32,9 +31,8 @@ from swarmlab.core.errors import ConfigError
 
 # what a sane single epoch may take on this machine before it is refused (it would look like a hang)
 MAX_EPOCH_SECONDS = 24 * 3600.0
-# rough cost of the compiled episode: seconds per agent pair per tick, per agent-cycle of a spiking network
+# rough cost of the compiled episode: seconds per agent pair per tick (the controller adds its own: `cost`)
 PAIR_TICK_SECONDS = 1.5e-8
-NEURON_CYCLE_SECONDS = 2e-9
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
 SQLITE_HEADER = b"SQLite format 3\x00"
 STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
@@ -117,22 +115,18 @@ def check_consistency(configs: dict[str, Any]) -> None:
     from swarmlab.core import registry
 
     world = registry.worlds.build(configs["world"])  # any world: its contract's sizes
-    n, r, ticks = world.n_agents, world.radius, world.ticks
-    side = getattr(configs["world"], "arena_size", None)  # a spawn square, when the world has one
+    n, ticks = world.n_agents, world.ticks
     window = getattr(configs.get("fitness"), "window", None)
     if window is not None and window > ticks:
         raise ConfigError(f"fitness.window: expected at most world.ticks = {ticks}, got {window}")
-    # random sequential placement of discs in a square jams near 55 % cover: refuse well before that
-    cover = n * math.pi * r * r / (side * side) if side else 0.0
-    if cover > 0.45:
-        raise ConfigError(f"world.arena_size: {n} agents of radius {r} m cover {cover:.0%} of a {side} m square; "
-                          f"they do not fit without overlap (at most 45 %)")
+    if hasattr(world, "preflight"):
+        world.preflight()  # the world's own checks of its sizes (agents that fit in the spawn region)
     if n * len(world.spawn_seeds) <= 20000:  # the real spawn is cheap at these sizes: run it
         world.spawn(world.spawn_seeds[:8])
     dyn = configs.get("dynamics")
     v_max, dt = getattr(dyn, "v_max", None), getattr(dyn, "dt", None)
     if v_max is not None and dt is not None:
-        reach = (side or 0.0) + v_max * dt * ticks
+        reach = float(getattr(world, "extent", 0.0) or 0.0) + v_max * dt * ticks
         if not reach < 1e100:
             raise ConfigError(f"dynamics.dt: agents can travel {reach:.3g} m in world.ticks = {ticks} ticks "
                               f"(v_max * dt * ticks); positions would overflow, expected a far shorter tick")
@@ -186,18 +180,13 @@ def estimate(configs: dict[str, Any]) -> dict[str, Any]:
     genomes = pop * 2048  # a genome, its history entry and the optimiser's bookkeeping
     cores = os.cpu_count() or 1
     per_job = n * 100 * 8  # an episode's arrays, the sensor's grid and the collisions' neighbour list
-    neurons = 0
-    cycles = 0
-    if getattr(configs["controller"], "name", "") == "snn":
-        opt = configs["optimizer"]
-        neurons = 6 + int(getattr(opt, "starting_nodes", 10)) * 4
-        cycles = int(configs["controller"].pre) + int(getattr(configs.get("decoder"), "cycles", 10))
-        # processor state with its delay ring per lane: a task advances up to `lanes` agents together
-        lanes = max(n, int(getattr(registry.controllers.entry(configs["controller"].name).cls, "lanes", 1)) // n * n)
-        per_job += (lanes + 15) // 16 * 16 * neurons * 300 * 4  # int32 ring entries
-        genomes += pop * neurons * 64
+    controller_cls = registry.controllers.entry(configs["controller"].name).cls
+    cost = getattr(controller_cls, "cost", None)  # the controller's own part (a network's processor state)
+    cost = cost(configs, n) if cost is not None else {}
+    per_job += int(cost.get("task_bytes", 0))
+    genomes += pop * int(cost.get("genome_bytes", 0))
     memory = series + reduce_tmp + trajectory + genomes + per_job * cores
-    work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + NEURON_CYCLE_SECONDS * n * neurons * cycles)
+    work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + n * float(cost.get("agent_tick_seconds", 0.0)))
     return {"memory": memory, "seconds": work / cores, "population_key": pop_key, "population": pop,
             "agents": n, "ticks": ticks, "spawns": spawns}
 
@@ -329,8 +318,9 @@ def check_run_dir(cfg: DictConfig) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- entry
-def preflight(cfg: DictConfig) -> None:
-    """Every check a composed config must pass before Hydra makes a directory; one-line ConfigError."""
+def preflight(cfg: DictConfig) -> dict[str, Any]:
+    """Every check a composed config must pass before Hydra makes a directory; one-line ConfigError.
+    Returns the typed group configs it checked (`assembly.component_configs`, built once)."""
     from swarmlab.core.registry import load_components
 
     if not isinstance(cfg, DictConfig):
@@ -346,78 +336,4 @@ def preflight(cfg: DictConfig) -> None:
         check_store(logger)
     check_resume(cfg)
     check_run_dir(cfg)
-
-
-
-# ---------------------------------------------------------------------------------------------- genome files
-def check_genome_data(controller: str, data: Any, source: str) -> None:
-    """A genome file against its controller's declared ranges, before anything is clipped or run:
-    symbolic genes are numbers in [0, 1] (no NaN, no booleans); a network's values lie within
-    both the ranges its own file declares (Properties) and the processor the controller runs."""
-    if controller == "symbolic":
-        genes = data.get("genome") if isinstance(data, dict) else None
-        if not isinstance(genes, list):
-            raise ConfigError(f"{source}: expected key 'genome' with a list of numbers in [0, 1]")
-        for i, g in enumerate(genes):
-            if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and 0 <= g <= 1):
-                raise ConfigError(f"{source}: genome[{i}]: expected a number in [0, 1], got {g!r}")
-    elif controller == "snn" and isinstance(data, dict) and "Nodes" in data:
-        check_network_data(data, source)
-
-
-def check_network_data(data: dict, source: str) -> None:
-    from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams
-
-    proc = CASPIAN_PAPER_PARAMS
-    ranges = {"node": proc.node_ranges(), "edge": proc.edge_ranges()}
-    assoc = data.get("Associated_Data")
-    declared_proc = assoc.get("processor") if isinstance(assoc, dict) else None
-    if isinstance(declared_proc, dict):
-        try:
-            declared = CaspianParams.from_dict(declared_proc)
-        except (ValueError, TypeError) as exc:
-            raise ConfigError(f"{source}: Associated_Data.processor: {exc}") from None
-        for kind, got in (("node", declared.node_ranges()), ("edge", declared.edge_ranges())):
-            for name, (lo, hi) in got.items():
-                plo, phi = ranges[kind][name]
-                if lo < plo or hi > phi:
-                    raise ConfigError(f"{source}: Associated_Data.processor declares {kind} {name} range [{lo}, {hi}]; "
-                                      f"the Caspian processor supports [{plo}, {phi}]")
-    props = data.get("Properties")
-    if not isinstance(props, dict):
-        return  # the network loader names the malformed part
-    for kind, key, items_key in (("node", "node_properties", "Nodes"), ("edge", "edge_properties", "Edges")):
-        plist = props.get(key)
-        if not isinstance(plist, list):
-            return
-        index = {}
-        for p in plist:
-            if not isinstance(p, dict) or p.get("name") not in ranges[kind]:
-                continue
-            name = p["name"]
-            lo, hi = p.get("min_value"), p.get("max_value")
-            plo, phi = ranges[kind][name]
-            for what, v in (("min_value", lo), ("max_value", hi)):
-                if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
-                    raise ConfigError(f"{source}: Properties.{key} {name} {what}: expected a finite number, got {v!r}")
-            if lo > hi or lo < plo or hi > phi:
-                raise ConfigError(f"{source}: Properties.{key} {name} range [{lo:g}, {hi:g}] lies outside the "
-                                  f"processor's range [{plo}, {phi}]")
-            if isinstance(p.get("index"), int):
-                index[p["index"]] = (name, lo, hi)
-        items = data.get(items_key)
-        if not isinstance(items, list):
-            return
-        for item in items:
-            vals = item.get("values") if isinstance(item, dict) else None
-            if not isinstance(vals, list):
-                continue
-            label = f"node {item.get('id')}" if kind == "node" else f"edge {item.get('from')}->{item.get('to')}"
-            for i, v in enumerate(vals):
-                if i not in index:
-                    continue
-                name, lo, hi = index[i]
-                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise ConfigError(f"{source}: {label} {name}: expected a finite number, got {v!r}")
-                if not lo <= v <= hi:
-                    raise ConfigError(f"{source}: {label} {name} {v:g} outside the declared range [{lo:g}, {hi:g}]")
+    return configs

@@ -1,4 +1,5 @@
-"""Cycle-by-cycle trace of one network under the paper's per-tick wrapper."""
+"""Cycle-by-cycle trace of one network under the paper's per-tick wrapper, with the paper's
+one-hot input spikes or any encoder's (`Encoder.spikes`)."""
 
 from __future__ import annotations
 
@@ -44,11 +45,14 @@ def trace(
     run_cycles: int = 10,
     n_cycles_encode: int = 10,
     x86_wrap: bool = False,
+    encoder=None,
 ) -> Trace:
     """Run `network` for one agent over `sensor_sequence` (one sensor value per tick).
 
-    Tick: charge 255 into input `sensor` at relative cycles 0..n_cycles_encode-1, run(pre),
-    run(run_cycles); the tick's counts are those of the last run.  State carries over ticks.
+    Tick: the reading's input spikes, run(pre), run(run_cycles); the tick's counts are those of
+    the last run.  State carries over ticks.  Input spikes: `encoder.spikes(reading)` (inputs,
+    offsets, charges; any encoder of the contract), or without an encoder the paper's one-hot
+    wrapper, charge 255 into input `reading` at relative cycles 0..n_cycles_encode-1.
     """
     net = compile_networks([network])
     state = new_state(net, 0, 1)
@@ -60,9 +64,15 @@ def trace(
     charges = np.zeros((len(sensors) * per_tick, n), np.int64)
     counts = np.zeros((len(sensors), n_out), np.int64)
     scratch = np.zeros(max(1, n_out), np.int64)
+    encoded: dict[int, list[tuple[int, int, int]]] = {}  # reading -> its spikes (an encoder is a function of it)
     for t, s in enumerate(sensors):
-        for j in range(n_cycles_encode):
-            apply_spike(net, 0, state, 0, s, j, ENCODER_CHARGE)
+        if s not in encoded:
+            if encoder is None:
+                encoded[s] = [(s, j, ENCODER_CHARGE) for j in range(n_cycles_encode)]
+            else:
+                encoded[s] = [(int(i), int(o), int(c)) for i, o, c in zip(*encoder.spikes(s))]
+        for i, offset, charge in encoded[s]:
+            apply_spike(net, 0, state, 0, i, offset, charge)
         k0 = t * per_tick
         run_cycles_traced(net, 0, state, 0, pre, scratch, spikes[k0 : k0 + pre], charges[k0 : k0 + pre], x86_wrap)
         run_cycles_traced(

@@ -1,7 +1,7 @@
 """Render an episode to MP4 or GIF:
 
-    python -m swarmlab.tools.animate genome=PATH [spawn=S] [agent=A] [out=PATH] [every=1] [fps=30]
-                               [ticks=T] [trail=100] [width=1280] [overrides ...]
+    swarmlab-animate genome=PATH [spawn=S] [agent=A] [out=PATH] [every=1] [fps=30]
+                     [ticks=T] [trail=100] [width=1280] [overrides ...]
 
 PATH is a run's `best_genome.json` / `best_network.json` (the run's settings are used) or a
 TENNlab network JSON (controller=snn at the defaults); `key=value` overrides apply on top,
@@ -24,7 +24,6 @@ Default output: `animation_s<spawn>_a<agent>.mp4` in the run directory, or under
 """
 from __future__ import annotations
 
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -33,10 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.tools import cli
 
-USAGE = ("usage: python -m swarmlab.tools.animate genome=PATH [spawn=S] [agent=A] [out=PATH.mp4|.gif] [every=1] "
+PROG = "swarmlab-animate"
+USAGE = (f"usage: {PROG} genome=PATH [spawn=S] [agent=A] [out=PATH.mp4|.gif] [every=1] "
          "[fps=30] [ticks=T] [trail=100] [width=1280] [overrides ...]")
-OWN_KEYS = ("genome", "spawn", "agent", "out", "every", "fps", "ticks", "trail", "width")
 FIG_SIZE = (12.8, 7.2)  # inches; the frame width in pixels sets the dpi
 ARENA_SIZE = (8.0, 7.2)  # inches, without the network panel
 TRAIL_PIECES = 5  # alpha steps of a fading trail
@@ -54,10 +54,9 @@ class Recording:
     label: str  # the fitness's name
     spawn: int
     radius: float
-    sensor_range: float | None
-    sensor_fov: float | None
-    network: object = None  # the SNN genome (swarmlab.snn.network.Network), None otherwise
-    codec: dict | None = None  # pre, window, encoder cycles, x86_wrap, decoder pairs / signs
+    regions: object = None  # the sensor's `regions(x, y, heading)` -> one polygon per agent, or None
+    network: object = None  # a network genome (swarmlab.snn.network.Network), None otherwise
+    codec: dict | None = None  # what the network panel asks the components (`_codec`)
 
     @property
     def ticks(self) -> int:
@@ -79,56 +78,39 @@ def record(episode, genome, spawn: int) -> Recording:
 
     res = episode.run([genome], spawn_seeds=[spawn], record=True)
     series = res.series[0, 0]
-    sensor_cfg = getattr(episode.sensor, "cfg", None)
     network, codec = None, None
     if getattr(episode.controller, "genome_kind", None) == "network":
         network = genome
-        codec = _codec(episode)
+        codec = _codec(episode, genome)
     return Recording(
         trajectory=res.trajectory[0, 0], series=series, running=running_fitness(episode.fitness, series),
         score=float(res.scores[0, 0]), label=episode.fitness.label, spawn=int(spawn),
-        radius=float(episode.world.radius), sensor_range=getattr(sensor_cfg, "range", None),
-        sensor_fov=getattr(sensor_cfg, "fov", None), network=network, codec=codec,
+        radius=float(episode.world.radius), regions=getattr(episode.sensor, "regions", None), network=network,
+        codec=codec,
     )
 
 
-def _codec(episode) -> dict:
-    """How the SNN wrapper runs, for the side panel's trace and the output labels."""
+def _codec(episode, genome) -> dict:
+    """What the network panel asks the components: the agent's trace (the controller's `trace`,
+    through its encoder), the labels of the inputs (encoder) and outputs (decoder), the counting
+    window and the decoding of one tick's counts (decoder)."""
     ctrl, enc, dec = episode.controller, episode.encoder, episode.decoder
-    dcfg = getattr(dec, "cfg", None)
-    # the trace re-runs the network with the one-hot wrapper (charge 255); other encoders get no trace
-    traceable = getattr(enc, "registry_name", None) == "onehot" and getattr(enc, "charge", None) == 255
+    trace = getattr(ctrl, "trace", None)
     return {
-        "pre": int(getattr(ctrl.cfg, "pre", 3)),
+        "trace": (lambda readings: trace(genome, readings)) if trace is not None else None,
         "window": int(getattr(dec, "window", 10)),
-        "encode_cycles": int(getattr(getattr(enc, "cfg", None), "cycles", 10)),
-        "x86_wrap": bool(getattr(ctrl.cfg, "x86_wrap", False)),
-        "traceable": bool(traceable),
-        "v_pair": list(getattr(dcfg, "v_pair", [])),
-        "w_pair": list(getattr(dcfg, "w_pair", [])),
-        "sign_v": float(getattr(dcfg, "sign_v", 1.0)),
-        "sign_w": float(getattr(dcfg, "sign_w", 1.0)),
+        "input_labels": _labels(enc, "input_labels", "in", len(genome.inputs)),
+        "output_labels": _labels(dec, "output_labels", "out", len(genome.outputs)),
         "decode": getattr(dec, "decode_counts", None),
         "v_max": float(episode.dynamics.v_max),
         "w_max": float(episode.dynamics.w_max),
     }
 
 
-def output_labels(codec: dict | None, n_outputs: int) -> list[str]:
-    """Each output's contribution to v and w: with the rate decoder's pairs (0, 1), (2, 3),
-    out0 '-v', out1 '+v', out2 '-w', out3 '+w' (signs follow decoder.sign_v / sign_w)."""
-    labels = [f"out{o}" for o in range(n_outputs)]
-    if not codec:
-        return labels
-    for key, name in (("v_pair", "v"), ("w_pair", "w")):
-        pair = codec.get(key) or []
-        if len(pair) != 2:
-            continue
-        sign = codec.get(f"sign_{name}", 1.0)
-        for o, s in ((pair[1], sign), (pair[0], -sign)):
-            if o < n_outputs:
-                labels[o] = f"out{o}: {'+' if s > 0 else '-'}{name}"
-    return labels
+def _labels(component, method: str, prefix: str, n: int) -> list[str]:
+    """The component's labels of its n neurons, `in0` / `out0` ... where it gives none."""
+    given = list(getattr(component, method, list)())
+    return [given[k] if k < len(given) else f"{prefix}{k}" for k in range(n)]
 
 
 def layout(network) -> dict[int, tuple[float, float]]:
@@ -169,20 +151,19 @@ def _wrap(row: list, width: int) -> list[list]:
 
 
 class NetworkView:
-    """The chosen agent's network, cycle by cycle (`swarmlab.snn.inspect.trace`)."""
+    """The chosen agent's network, cycle by cycle (the controller's `trace`, a
+    `swarmlab.snn.inspect.Trace`)."""
 
     def __init__(self, rec: Recording, agent: int):
-        from swarmlab.snn.inspect import trace
-
         net, codec = rec.network, rec.codec
+        self.agent = int(agent)
         self.ids = sorted(net.nodes)
-        self.trace = None
-        if codec["traceable"]:
-            self.trace = trace(net, rec.readings_in(agent), pre=codec["pre"], run_cycles=codec["window"],
-                               n_cycles_encode=codec["encode_cycles"], x86_wrap=codec["x86_wrap"])
+        make = codec.get("trace")
+        self.trace = make(rec.readings_in(agent)) if make is not None else None
+        if self.trace is not None:
             self.ids = list(self.trace.node_ids)
         thresholds = np.array([max(1, net.threshold(n)) for n in self.ids], dtype=float)
-        self.per_tick = codec["pre"] + codec["window"]
+        self.per_tick = int(self.trace.cycles_per_tick) if self.trace is not None else 1
         if self.trace is not None:
             T = rec.ticks
             spikes = self.trace.spikes.reshape(T, self.per_tick, -1)
@@ -350,9 +331,9 @@ class Scene:
         self.edge_segs = segs
         self.active_edges = self._anim(LineCollection([], colors=[(1.0, 0.75, 0.0, 0.7)], lw=1.4, zorder=2))
         nx.add_collection(self.active_edges)
-        labels = output_labels(rec.codec, len(net.outputs))
+        in_labels, labels = rec.codec["input_labels"], rec.codec["output_labels"]
         for k, n in enumerate(net.inputs):
-            nx.annotate(f"in{k} (h={k})", self.pos[n], xytext=(0, 9), textcoords="offset points", ha="center",
+            nx.annotate(in_labels[k], self.pos[n], xytext=(0, 9), textcoords="offset points", ha="center",
                         fontsize=7)
         for o, n in enumerate(net.outputs):
             nx.annotate(labels[o], self.pos[n], xytext=(0, -12), textcoords="offset points", ha="center",
@@ -375,7 +356,8 @@ class Scene:
                                                 family="monospace", transform=nx.transAxes))
         rx = self.rx
         self.raster_ticks = 12
-        per_tick = rec.codec["pre"] + rec.codec["window"]
+        self.view = NetworkView(rec, self.agent)  # the agent's trace gives the cycles of a tick
+        per_tick = self.view.per_tick
         width = self.raster_ticks * per_tick
         rx.set_xlim(-width, 0)
         # the raster is an image at the axes' pixels (no resampling per frame)
@@ -403,7 +385,8 @@ class Scene:
         """Show agent `agent` in the side panel (and its cone stronger)."""
         self.agent = int(agent) % self.rec.n_agents
         if self.side:
-            self.view = NetworkView(self.rec, self.agent)
+            if getattr(self, "view", None) is None or self.view.agent != self.agent:
+                self.view = NetworkView(self.rec, self.agent)
             self.net_title.set_text(f"agent {self.agent}'s network ({len(self.node_order)} neurons, "
                                     f"{len(self.rec.network.edges)} synapses)")
             self.background = None  # the title is part of the background
@@ -429,17 +412,14 @@ class Scene:
         self.whiskers.set_segments(np.stack([np.column_stack([x + r * hx, y + r * hy]),
                                              np.column_stack([x + (r + wl) * hx, y + (r + wl) * hy])], axis=1))
         self.whiskers.set_colors([(0.1, 0.8, 0.1, 1.0) if o else (0.45, 0.45, 0.45, 0.8) for o in on])
-        if rec.sensor_range and rec.sensor_fov:
-            polys, cols = [], []
-            arc = np.linspace(-rec.sensor_fov / 2, rec.sensor_fov / 2, 9)
+        polys = rec.regions(x, y, th) if rec.regions is not None else None  # the sensor's own drawing
+        if polys is not None:
+            cols = []
             for i in range(rec.n_agents):
-                a = th[i] + arc
-                polys.append(np.vstack([[x[i], y[i]], np.column_stack([x[i] + rec.sensor_range * np.cos(a),
-                                                                        y[i] + rec.sensor_range * np.sin(a)])]))
                 chosen = i == self.agent
                 cols.append((0.1, 0.8, 0.1, 0.22 if chosen else 0.05) if on[i] else
                             (0.5, 0.5, 0.5, 0.18 if chosen else 0.035))
-            self.cones.set_verts(polys)
+            self.cones.set_verts(list(polys))
             self.cones.set_facecolors(cols)
         # the trail of the last `trail` ticks, fading in TRAIL_PIECES steps (one polyline per agent and piece)
         t0 = max(0, t - self.trail)
@@ -464,7 +444,7 @@ class Scene:
     def _update_network(self, t: int) -> None:
         v = self.view
         if v.trace is None:
-            self.controls_text.set_text("(no trace for this encoder)")
+            self.controls_text.set_text("(no trace for this controller)")
             return
         cols = self.node_cols
         level = np.where(cols >= 0, v.level[t][np.maximum(cols, 0)], 0.0)
@@ -653,23 +633,23 @@ def animate_run(exp) -> Path | None:
 
 
 # -- command line -------------------------------------------------------------------------------
-def _int(own: dict, key: str, default, minimum: int) -> int | None:
-    value = own.get(key)
-    if value is None:
-        return default
-    try:
-        number = int(value)
-    except ValueError:
-        number = None
-    if number is None or number < minimum:
-        raise ConfigError(f"{key}: expected an integer >= {minimum}, got {value!r}")
-    return number
+# spawn defaults to the first training spawn; every and width to 1 and 1280 (MP4) or 2 and 640 (GIF)
+KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0)), cli.Key("agent", cli.integer(0), 0),
+        cli.Key("out"), cli.Key("every", cli.integer(1)), cli.Key("fps", cli.integer(1), 30),
+        cli.Key("ticks", cli.integer(1)), cli.Key("trail", cli.integer(0), 100), cli.Key("width", cli.integer(160)))
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
-    from swarmlab.tools.evaluate import split_arguments
+    """The tool's own keys (typed, defaults filled in) and the config overrides."""
+    args = cli.parse(argv, KEYS, USAGE, __doc__)
+    return args.own, args.overrides
 
-    return split_arguments(argv, OWN_KEYS, USAGE, __doc__)
+
+def check_agent(episode, agent: int) -> int:
+    if agent >= episode.world.n_agents:
+        raise ConfigError(f"agent: expected an agent index below world.n_agents = {episode.world.n_agents}, "
+                          f"got {agent}")
+    return agent
 
 
 def load(genome_path: Path, overrides: list[str]):
@@ -694,30 +674,19 @@ def default_out(genome_path: Path, spawn: int, agent: int, suffix: str = ".mp4")
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    try:
+    with cli.errors(PROG, also=(RuntimeError,)):  # imageio-ffmpeg's refusals are RuntimeErrors
         own, overrides = parse(argv)
         genome_path = Path(own["genome"])
-        gif = str(own.get("out", "")).lower().endswith(".gif")  # GIFs are big: fewer, smaller frames by default
-        opts = {"every": _int(own, "every", 2 if gif else 1, 1), "fps": _int(own, "fps", 30, 1),
-                "ticks": _int(own, "ticks", None, 1), "trail": _int(own, "trail", 100, 0),
-                "width": _int(own, "width", 640 if gif else 1280, 160)}
+        gif = str(own["out"] or "").lower().endswith(".gif")  # GIFs are big: fewer, smaller frames by default
+        opts = {"every": own["every"] or (2 if gif else 1), "fps": own["fps"], "ticks": own["ticks"],
+                "trail": own["trail"], "width": own["width"] or (640 if gif else 1280)}
         episode, genome = load(genome_path, overrides)
-        spawn = _int(own, "spawn", int(episode.world.spawn_seeds[0]), 0)
-        agent = _int(own, "agent", 0, 0)
-        if agent >= episode.world.n_agents:
-            raise ConfigError(f"agent: expected an agent index below world.n_agents = {episode.world.n_agents}, "
-                              f"got {agent}")
-        out = Path(own["out"]) if own.get("out") else default_out(genome_path, spawn, agent)
+        spawn = int(episode.world.spawn_seeds[0]) if own["spawn"] is None else own["spawn"]
+        agent = check_agent(episode, own["agent"])
+        out = Path(own["out"]) if own["out"] else default_out(genome_path, spawn, agent)
         if out.suffix.lower() not in (".mp4", ".gif"):
             raise ConfigError(f"out={out}: expected a .mp4 or .gif file name")
         info = render(record(episode, genome, spawn), out, agent=agent, **opts)
-    except ConfigError as exc:
-        print(f"swarmlab.tools.animate: error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"swarmlab.tools.animate: error: {msg}", file=sys.stderr)
-        sys.exit(2)
     from swarmlab.tools.evaluate import log_to_run
 
     log_to_run(genome_path, files=[out])

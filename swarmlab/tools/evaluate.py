@@ -1,6 +1,6 @@
 """Score a saved controller over many spawn seeds.
 
-    python -m swarmlab.tools.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]
+    swarmlab-evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]
 
 PATH is a `best_genome.json` of a run (its run's `.hydra/config.yaml` supplies the
 settings it was trained with) or a TENNlab network JSON (scored with controller=snn at
@@ -25,36 +25,18 @@ from pathlib import Path
 
 from swarmlab.core.errors import ConfigError
 from swarmlab.core.paths import genome_path as genome_path_of
-from swarmlab.run.validate import check_genome_data
+from swarmlab.tools import cli
 
-USAGE = "usage: python -m swarmlab.tools.evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
-OWN_KEYS = ("genome", "seeds", "first_seed", "output")
-
-
-def split_arguments(argv: list[str], own_keys, usage: str, doc: str) -> tuple[dict, list[str]]:
-    """key=value arguments: the tool's own (genome required) and config overrides; -h prints doc."""
-    own, overrides = {}, []
-    for arg in argv:
-        if arg in ("-h", "--help"):
-            print(doc)
-            sys.exit(0)
-        if "=" not in arg:
-            raise ConfigError(f"argument {arg!r}: expected key=value; {usage}")
-        key, value = arg.split("=", 1)
-        (own.__setitem__(key, value) if key in own_keys else overrides.append(arg))
-    if "genome" not in own:
-        raise ConfigError(f"genome: missing; {usage}")
-    return own, overrides
+PROG = "swarmlab-evaluate"
+USAGE = f"usage: {PROG} genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
+KEYS = (cli.Key("genome", required=True), cli.Key("seeds", cli.integer(1, "a positive integer"), 100),
+        cli.Key("first_seed", cli.integer(0, "a non-negative integer"), 1), cli.Key("output"))
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
-    own, overrides = split_arguments(argv, OWN_KEYS, USAGE, __doc__)
-    for key, default in (("seeds", "100"), ("first_seed", "1")):
-        value = own.get(key, default)
-        if not value.isdigit() or (key == "seeds" and int(value) < 1):
-            raise ConfigError(f"{key}: expected a {'positive' if key == 'seeds' else 'non-negative'} integer, got {value!r}")
-        own[key] = int(value)
-    return own, overrides
+    """The tool's own keys (typed, defaults filled in) and the config overrides."""
+    args = cli.parse(argv, KEYS, USAGE, __doc__)
+    return args.own, args.overrides
 
 
 def load_genome_file(path: Path) -> dict:
@@ -71,7 +53,8 @@ def load_genome_file(path: Path) -> dict:
 
 def compose_config(genome_path: Path, data: dict, overrides: list[str]):
     """The run's own config when the genome sits in a run directory, else the defaults
-    (controller=snn for a TENNlab network); `key=value` / `group=option` overrides on top."""
+    with the controller that claims the file's format (`Controller.claims_file`: a TENNlab
+    network is the SNN's); `key=value` / `group=option` overrides on top."""
     from swarmlab.core.assembly import compose, run_config
 
     run_dir = genome_path.parent
@@ -87,9 +70,22 @@ def compose_config(genome_path: Path, data: dict, overrides: list[str]):
             else:
                 cfg = OmegaConf.merge(cfg, OmegaConf.from_dotlist([f"{key}={value}"]))
         return cfg
-    if "Nodes" in data and not any(o.startswith("controller=") for o in overrides):
-        overrides = ["controller=snn", *overrides]
+    if not any(o.startswith("controller=") for o in overrides):
+        claimed = claiming_controller(data)
+        if claimed is not None:
+            overrides = [f"controller={claimed}", *overrides]
     return compose(overrides)
+
+
+def claiming_controller(data: dict) -> str | None:
+    """The first registered controller whose own file format `data` is, or None."""
+    from swarmlab.core import registry
+
+    for entry in registry.controllers.entries():
+        claims = getattr(entry.cls, "claims_file", None)
+        if claims is not None and claims(data):
+            return entry.name
+    return None
 
 
 def registry_groups() -> tuple[str, ...]:
@@ -105,7 +101,9 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
     cfg = compose_config(genome_path, data, overrides)
     configs = assembly.component_configs(cfg)
     episode = assembly.build_episode(configs)
-    check_genome_data(configs["controller"].name, data, str(genome_path))  # declared ranges, before any clipping
+    check = getattr(episode.controller, "check_genome_data", None)  # the controller's own checks of its files
+    if check is not None:
+        check(data, str(genome_path))  # declared ranges, before any clipping
     genome = episode.controller.genome_from_json(data, source=str(genome_path))
     evaluator = registry.evaluators.build(configs["evaluator"])
     t0 = time.perf_counter()
@@ -216,21 +214,14 @@ def main(argv: list[str] | None = None) -> None:
     from swarmlab.core.files import atomic_write_json
 
     argv = sys.argv[1:] if argv is None else argv
-    try:
+    with cli.errors(PROG):
         own, overrides = parse(argv)
         genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
         seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
-        out = Path(own.get("output") or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
+        out = Path(own["output"] or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
         report = evaluate(genome_path, seeds, overrides)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(out, report)
-    except ConfigError as exc:
-        print(f"swarmlab.tools.evaluate: error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    except Exception as exc:  # Hydra override errors and the like: one line, non-zero
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"swarmlab.tools.evaluate: error: {msg}", file=sys.stderr)
-        sys.exit(2)
     key = "eval_" + out.stem.removeprefix("evaluation_")
     run_id = log_to_run(genome_path, {f"{key}_{k}": report[k] for k in ("mean", "std", "median", "min", "max")},
                         files=[out])

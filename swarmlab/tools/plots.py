@@ -1,11 +1,12 @@
-"""Figures of a run: `python -m swarmlab.tools.plots RUN_DIR` (also written at the end of every run).
+"""Figures of a run: `swarmlab-plots RUN_DIR` (also written at the end of every run).
 
 - figures/fitness.png: every population fitness per epoch (dots, as the paper's figure),
   best / mean per epoch and the best so far, with a panel zoomed on the top band;
 - figures/network_size.png: neurons and synapses of the epoch's best network (EONS runs);
 - figures/episode.png: the best controller on the first training spawn: labelled
   trajectories (final bodies with headings, green whiskers where the sensor sees something)
-  and the per-tick fitness features, fraction of sensors on and running fitness.
+  and the per-tick fitness features, fraction of sensors on and running fitness; features
+  with a unit (the fitness's `feature_units`) get an axis per unit below.
 """
 from __future__ import annotations
 
@@ -15,6 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.run import rundir
+from swarmlab.tools import cli
+
+PROG = "swarmlab-plots"
+USAGE = f"usage: {PROG} RUN_DIR"
 
 
 def _figure(figsize, **subplots):
@@ -100,7 +105,8 @@ def plot_network_size(history: list[dict], out: Path, title: str | None = None) 
 def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None = None) -> Path:
     """Trajectories (one labelled colour per agent, start as a ring, final bodies with heading
     and a green whisker where the sensor sees something) beside the per-tick features, the
-    fraction of sensors on and the running fitness."""
+    fraction of sensors on and the running fitness; the features of each unit other than a
+    plain number on an axis of their own below (one per unit)."""
     import matplotlib
     from matplotlib.patches import Circle
 
@@ -110,7 +116,23 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
     n = traj.shape[1]
     radius = float(episode.world.radius)
     label = episode.fitness.label
-    fig, (ax, bx) = _figure((12, 5), nrows=1, ncols=2, gridspec_kw={"width_ratios": [1, 1.3]})
+    names = getattr(episode.fitness, "feature_names", None) or [f"feature {k}" for k in range(series.shape[1])]
+    units = feature_units(episode.fitness, len(names))
+    own = list(dict.fromkeys(u for u in units if u))  # the units with an axis of their own, in feature order
+    if own:
+        fig, grid = _figure((12, 5 + 2 * len(own)), nrows=1 + len(own), ncols=2,
+                            gridspec_kw={"width_ratios": [1, 1.3], "height_ratios": [2.5] + [1] * len(own)})
+        gs = grid[0, 0].get_gridspec()
+        for a in grid[:, 0]:
+            a.remove()
+        ax = fig.add_subplot(gs[:, 0])  # the trajectories span the rows
+        bx = grid[0, 1]
+        unit_axes = dict(zip(own, grid[1:, 1]))
+        for a in unit_axes.values():
+            a.sharex(bx)
+    else:
+        fig, (ax, bx) = _figure((12, 5), nrows=1, ncols=2, gridspec_kw={"width_ratios": [1, 1.3]})
+        unit_axes = {}
     colors = matplotlib.colormaps.get_cmap("tab10" if n <= 10 else "turbo")(np.linspace(0, 1, n) if n > 10 else np.arange(n))
     reach = max(radius * 4, 0.12)
     for i in range(n):
@@ -125,10 +147,12 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
     ax.set(aspect="equal", title=title or f"trajectories (spawn {spawn_seed})", xlabel="x (m)", ylabel="y (m)")
     ax.text(0.01, 0.01, "o start, disc: end pose (numbered); green whisker: sensor on", transform=ax.transAxes,
             fontsize=7, color="0.3")
-    names = getattr(episode.fitness, "feature_names", None) or [f"feature {k}" for k in range(series.shape[1])]
     ticks = np.arange(series.shape[0])
     for k, name in enumerate(names):
-        bx.plot(ticks, series[:, k], label=name, lw=0.8)
+        if units[k]:
+            unit_axes[units[k]].plot(ticks, series[:, k], label=f"{name} ({units[k]})", lw=0.8)
+        else:
+            bx.plot(ticks, series[:, k], label=name, lw=0.8)
     on = (traj[:, :, 3] > 0).mean(axis=1)
     k = min(25, len(on))
     kernel = np.ones(k)
@@ -142,8 +166,25 @@ def plot_episode(episode, genome, out: Path, spawn_seed: int, title: str | None 
         bx.axvspan(series.shape[0] - window, series.shape[0], color="grey", alpha=0.15, label="fitness window")
     bx.set(xlabel="tick", title=f"per-tick features; {label} {res.scores[0, 0]:.4f}")
     bx.legend(fontsize=8, loc="center right")
-    _save(fig, out, left=0.06, right=0.98, bottom=0.1, top=0.88, wspace=0.15)
+    if not unit_axes:
+        _save(fig, out, left=0.06, right=0.98, bottom=0.1, top=0.88, wspace=0.15)
+        return out
+    bx.set_xlabel("")
+    for unit, a in unit_axes.items():
+        if window:
+            a.axvspan(series.shape[0] - window, series.shape[0], color="grey", alpha=0.15)
+        a.set(ylabel=unit)
+        a.legend(fontsize=8, loc="center right")
+    a.set_xlabel("tick")
+    _save(fig, out, left=0.06, right=0.98, bottom=0.1 * 5 / (5 + 2 * len(own)), top=1 - 0.12 * 5 / (5 + 2 * len(own)),
+          wspace=0.15, hspace=0.3)
     return out
+
+
+def feature_units(fitness, n: int) -> list[str]:
+    """The unit of each of the fitness's n features ("" for a plain number: the features axis)."""
+    given = [str(u) for u in (getattr(fitness, "feature_units", None) or ())]
+    return [given[k] if k < len(given) else "" for k in range(n)]
 
 
 def run_title(run_dir: Path) -> str | None:
@@ -177,27 +218,24 @@ def write_figures(run_dir: Path, episode=None, genome=None, spawn_seed: int = 0)
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1 or argv[0].startswith("-"):
-        print("usage: python -m swarmlab.tools.plots RUN_DIR", file=sys.stderr)
-        sys.exit(2)
-    run_dir = Path(argv[0])
-    if not (run_dir / "history.jsonl").is_file():
-        print(f"swarmlab.tools.plots: error: {run_dir}: no history.jsonl (not a run directory)", file=sys.stderr)
-        sys.exit(2)
-    from swarmlab.core.assembly import load_run
     from swarmlab.core.errors import ConfigError
 
-    episode = genome = None
-    spawn = 0
-    try:
+    argv = sys.argv[1:] if argv is None else argv
+    with cli.errors(PROG):
+        args = cli.parse(argv, (), USAGE, __doc__, dirs=True, overrides=False)
+        if len(args.dirs) != 1:
+            raise ConfigError(f"expected one run directory, got {len(args.dirs)}; {USAGE}")
+        run_dir = Path(args.dirs[0])
+        if not (run_dir / "history.jsonl").is_file():
+            raise ConfigError(f"{run_dir}: no history.jsonl (not a run directory)")
+        from swarmlab.core.assembly import load_run
+
+        episode = genome = None
+        spawn = 0
         if (run_dir / ".hydra" / "config.yaml").is_file():
             run = load_run(run_dir)
             episode, genome, spawn = run.episode, run.genome, run.episode.world.spawn_seeds[0]
         made = write_figures(run_dir, episode, genome, spawn)
-    except ConfigError as exc:
-        print(f"swarmlab.tools.plots: error: {exc}", file=sys.stderr)
-        sys.exit(2)
     for p in made:
         print(p)
 

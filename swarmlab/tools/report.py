@@ -1,8 +1,8 @@
 """The paper's figures and a cross-seed comparison table, from runs:
 
-    python -m swarmlab.tools.report DIR [DIR ...]            run or sweep directories
-    python -m swarmlab.tools.report parent=RUN_ID            a sweep's MLflow parent run
-    python -m swarmlab.tools.report experiment=NAME          every run of an MLflow experiment
+    swarmlab-report DIR [DIR ...]            run or sweep directories
+    swarmlab-report parent=RUN_ID            a sweep's MLflow parent run
+    swarmlab-report experiment=NAME          every run of an MLflow experiment
     options: out=DIR  eval_seeds=100  tracking_uri=URI  mlflow=true|false
 
 Runs are grouped into pipelines by their name without the seed (experiment or preset,
@@ -15,12 +15,12 @@ and SVG, into `out` (default: `<sweep dir>/report` for one directory, else
   first reached, and a panel zoomed on the top band (the paper's "Population Best Fitness
   per Epoch");
 - population: every population fitness per epoch of each pipeline's best run;
-- network_size: neurons and synapses of the epoch's best network (SNN runs);
+- network_size: neurons and synapses of the epoch's best network (runs whose optimiser records them);
 - heldout: a violin of the fitness over the held-out spawn seeds for each pipeline's best
   run, its mean marked and its training score as a dot (the paper's robustness figure);
 - comparison.md / comparison.csv: per pipeline the number of runs, the final best (mean ±
-  std, median, IQR), the held-out mean ± std, the epochs to reach 0.95 and 0.98 and the
-  wall time; runs.csv: the same per run.
+  std, median, IQR), the held-out mean ± std, the epochs to reach each of the fitness's
+  `thresholds` (circliness: 0.95 and 0.98) and the wall time; runs.csv: the same per run.
 
 Held-out scores come from each run's `heldout_<n>.json` (written at the end of a run);
 a run without one is scored here over `eval_seeds` held-out spawns (0: leave it out).
@@ -40,11 +40,14 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.tools import cli
 
-USAGE = ("usage: python -m swarmlab.tools.report DIR [DIR ...] | parent=RUN_ID | experiment=NAME "
+PROG = "swarmlab-report"
+USAGE = (f"usage: {PROG} DIR [DIR ...] | parent=RUN_ID | experiment=NAME "
          "[out=DIR] [eval_seeds=100] [tracking_uri=URI] [mlflow=true|false]")
-OWN_KEYS = ("parent", "experiment", "out", "eval_seeds", "tracking_uri", "mlflow")
-THRESHOLDS = (0.95, 0.98)
+KEYS = (cli.Key("parent"), cli.Key("experiment"), cli.Key("out"),
+        cli.Key("eval_seeds", cli.integer(0, "a non-negative integer"), 100), cli.Key("tracking_uri"),
+        cli.Key("mlflow", cli.boolean, True))
 FIGURES = ("best_fitness", "population", "network_size", "heldout")
 
 
@@ -61,6 +64,7 @@ class RunData:
     heldout: dict | None = None  # {"seeds": [...], "scores": [...], "mean": ...}
     run_id: str | None = None  # its MLflow run, when known
     parent_id: str | None = None
+    thresholds: tuple[float, ...] = ()  # the fitness's scores to reach (`Fitness.thresholds`)
 
     @property
     def final_best(self) -> float:
@@ -93,8 +97,25 @@ class RunData:
         return int(self.epochs[int(np.argmax(so_far >= so_far.max()))])
 
     @property
-    def is_snn(self) -> bool:
+    def has_network_size(self) -> bool:
+        """The optimiser recorded the size of each epoch's best network."""
         return bool(self.history) and "best_neurons" in self.history[0]
+
+
+def fitness_thresholds(name: str) -> tuple[float, ...]:
+    """The scores a fitness declares worth reaching; none for one that is not registered here."""
+    from swarmlab.core import registry
+
+    try:
+        cls = registry.fitnesses.entry(name).cls
+    except ConfigError:
+        return ()
+    return tuple(float(t) for t in getattr(cls, "thresholds", ()) or ())
+
+
+def thresholds_of(groups: dict[str, list[RunData]]) -> tuple[float, ...]:
+    """Every threshold of the runs' fitnesses, ascending (one set of columns for the table)."""
+    return tuple(sorted({t for runs in groups.values() for r in runs for t in r.thresholds}))
 
 
 def read_run(run_dir: Path) -> RunData:
@@ -118,7 +139,7 @@ def read_run(run_dir: Path) -> RunData:
         heldout = json.loads(files[-1].read_text())
     return RunData(run_dir=run_dir, name=run_name(cfg, overrides), pipeline=pipeline_name(cfg, overrides),
                    seed=int(cfg.seed), label=str(cfg.fitness.name), history=history, summary=summary,
-                   heldout=heldout)
+                   heldout=heldout, thresholds=fitness_thresholds(str(cfg.fitness.name)))
 
 
 def find_run_dirs(paths) -> list[Path]:
@@ -265,17 +286,18 @@ def fig_population(groups: dict[str, list[RunData]]):
 
 
 def fig_network_size(groups: dict[str, list[RunData]]):
-    """Neurons and synapses of the epoch's best network, a line per SNN run (None without SNN runs)."""
+    """Neurons and synapses of the epoch's best network, a line per run that records them (None
+    without such runs)."""
     from matplotlib.ticker import MaxNLocator
 
-    snn = {name: [r for r in runs if r.is_snn] for name, runs in groups.items()}
-    snn = {k: v for k, v in snn.items() if v}
-    if not snn:
+    sized = {name: [r for r in runs if r.has_network_size] for name, runs in groups.items()}
+    sized = {k: v for k, v in sized.items() if v}
+    if not sized:
         return None
     fig = _figure(figsize=(9, 5.5))
     neurons, synapses = fig.subplots(2, 1, sharex=True)
     colors = _pipeline_colors(groups)
-    for name, runs in snn.items():
+    for name, runs in sized.items():
         champion, color = best_run(runs), colors[name]
         for r in runs:
             is_best = r is champion
@@ -341,8 +363,10 @@ def _stats(values) -> dict:
             "q25": float(np.quantile(v, 0.25)), "q75": float(np.quantile(v, 0.75)), "n": int(v.size)}
 
 
-def comparison(groups: dict[str, list[RunData]], thresholds=THRESHOLDS) -> list[dict]:
-    """One row per pipeline: runs, final best, held-out, epochs to the thresholds, wall time."""
+def comparison(groups: dict[str, list[RunData]], thresholds=None) -> list[dict]:
+    """One row per pipeline: runs, final best, held-out, epochs to the thresholds (default: the
+    fitnesses' own), wall time."""
+    thresholds = thresholds_of(groups) if thresholds is None else thresholds
     rows = []
     for name, runs in groups.items():
         best = _stats([r.final_best for r in runs])
@@ -362,7 +386,8 @@ def comparison(groups: dict[str, list[RunData]], thresholds=THRESHOLDS) -> list[
     return rows
 
 
-def run_rows(groups: dict[str, list[RunData]], thresholds=THRESHOLDS) -> list[dict]:
+def run_rows(groups: dict[str, list[RunData]], thresholds=None) -> list[dict]:
+    thresholds = thresholds_of(groups) if thresholds is None else thresholds
     rows = []
     for name, runs in groups.items():
         for r in runs:
@@ -382,7 +407,9 @@ def _f(x, digits=4) -> str:
     return "–" if x is None else f"{x:.{digits}f}"
 
 
-def markdown(rows: list[dict], thresholds=THRESHOLDS) -> str:
+def markdown(rows: list[dict], thresholds=None) -> str:
+    if thresholds is None:  # the thresholds the rows were counted for
+        thresholds = [float(k.removeprefix("reached_")) for k in (rows[0] if rows else {}) if k.startswith("reached_")]
     head = ["pipeline", "runs", "final best (mean ± std)", "median", "IQR", "held-out (mean ± std)"]
     head += [f"epochs to {t} (median, reached)" for t in thresholds] + ["wall s (mean ± std)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
@@ -528,37 +555,16 @@ def write_report(runs: list[RunData], out: Path, client=None, parent: str | None
             "figures": list(figures)}
 
 
-def _bool(value: str, key: str) -> bool:
-    if value.lower() in ("true", "1", "yes"):
-        return True
-    if value.lower() in ("false", "0", "no"):
-        return False
-    raise ConfigError(f"{key}: expected true or false, got {value!r}")
-
-
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
-    try:
-        own, dirs = {}, []
-        for arg in argv:
-            if arg in ("-h", "--help"):
-                print(__doc__)
-                sys.exit(0)
-            key, eq, value = arg.partition("=")
-            if eq and key in OWN_KEYS:
-                own[key] = value
-            elif eq:
-                raise ConfigError(f"{key}: unknown option; {USAGE}")
-            else:
-                dirs.append(arg)
-        sources = bool(dirs) + ("parent" in own) + ("experiment" in own)
+    with cli.errors(PROG):
+        args = cli.parse(argv, KEYS, USAGE, __doc__, dirs=True, overrides=False)
+        own, dirs = args.own, args.dirs
+        sources = bool(dirs) + (own["parent"] is not None) + (own["experiment"] is not None)
         if sources != 1:
             raise ConfigError(f"source: expected run / sweep directories, parent=RUN_ID or experiment=NAME (one "
                               f"of them); {USAGE}")
-        n = own.get("eval_seeds", "100")
-        if not n.isdigit():
-            raise ConfigError(f"eval_seeds: expected a non-negative integer, got {n!r}")
-        use_mlflow = _bool(own.get("mlflow", "true"), "mlflow")
+        n, use_mlflow = own["eval_seeds"], own["mlflow"]
         if own.get("out"):
             out = Path(own["out"])
         elif len(dirs) == 1 and not (Path(dirs[0]) / "history.jsonl").is_file():
@@ -573,11 +579,8 @@ def main(argv: list[str] | None = None) -> None:
         else:
             client = _client(own.get("tracking_uri"))
             runs = runs_from_mlflow(client, out, own.get("parent"), own.get("experiment"))
-        fill_heldout(runs, int(n))
+        fill_heldout(runs, n)
         report = write_report(runs, out, client if use_mlflow else None, own.get("parent"))
-    except ConfigError as exc:
-        print(f"swarmlab.tools.report: error: {exc}", file=sys.stderr)
-        sys.exit(2)
     print(markdown(report["rows"]).split("\n\n", 1)[1], end="")
     where = f" (logged to MLflow run {report['mlflow_run']})" if report["mlflow_run"] else ""
     n = len(report["rows"])

@@ -1,6 +1,6 @@
 """Watch an episode live, with the same drawing as `swarmlab.tools.animate`:
 
-    python -m swarmlab.tools.viewer genome=PATH [spawn=S] [agent=A] [trail=100] [out=PATH] [overrides ...]
+    swarmlab-viewer genome=PATH [spawn=S] [agent=A] [trail=100] [out=PATH] [overrides ...]
 
 Keys: space pause / play; right / left step one tick (and pause); + / - double / halve the
 speed (ticks per frame); up / down next / previous agent for the side panel (or click an
@@ -16,8 +16,12 @@ import os
 import sys
 from pathlib import Path
 
-from swarmlab.core.errors import ConfigError
+from swarmlab.tools import cli
 
+PROG = "swarmlab-viewer"
+USAGE = f"usage: {PROG} genome=PATH [spawn=S] [agent=A] [trail=100] [out=PATH] [overrides ...]"
+KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0)), cli.Key("agent", cli.integer(0), 0),
+        cli.Key("trail", cli.integer(0), 100), cli.Key("out"))
 SPEEDS = (1, 2, 4, 8, 16, 32)  # ticks per frame
 
 
@@ -102,26 +106,21 @@ def main(argv: list[str] | None = None) -> None:
     from swarmlab.tools import animate
 
     argv = sys.argv[1:] if argv is None else argv
-    try:
-        own, overrides = animate.parse(argv)
+    with cli.errors(PROG, also=(RuntimeError,)):  # imageio-ffmpeg's refusals are RuntimeErrors
+        args = cli.parse(argv, KEYS, USAGE, __doc__)
+        own, overrides = args.own, args.overrides
         genome_path = Path(own["genome"])
-        trail = animate._int(own, "trail", 100, 0)
+        trail = own["trail"]
         episode, genome = animate.load(genome_path, overrides)
-        spawn = animate._int(own, "spawn", int(episode.world.spawn_seeds[0]), 0)
-        agent = animate._int(own, "agent", 0, 0)
-        if agent >= episode.world.n_agents:
-            raise ConfigError(f"agent: expected an agent index below world.n_agents = {episode.world.n_agents}, "
-                              f"got {agent}")
+        spawn = int(episode.world.spawn_seeds[0]) if own["spawn"] is None else own["spawn"]
+        agent = animate.check_agent(episode, own["agent"])
         rec = animate.record(episode, genome, spawn)
         figure = _window() if has_display() else None
         if figure is None:
-            out = Path(own["out"]) if own.get("out") else animate.default_out(genome_path, spawn, agent)
-            print(f"swarmlab.tools.viewer: no display; rendering to {out} instead")
+            out = Path(own["out"]) if own["out"] else animate.default_out(genome_path, spawn, agent)
+            print(f"{PROG}: no display; rendering to {out} instead")
             animate.render(rec, out, agent=agent, trail=trail)
             return
-    except ConfigError as exc:
-        print(f"swarmlab.tools.viewer: error: {exc}", file=sys.stderr)
-        sys.exit(2)
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation
 

@@ -17,6 +17,7 @@ live part (`Network.live_graph`: the neurons and synapses on some input-to-outpu
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,9 @@ from swarmlab.snn.network import CASPIAN_PAPER_PARAMS, CaspianParams, Network, N
 from swarmlab.snn.lockstep import (FIXED_LANES, MAX_IN_DEGREE, MAX_IN_WEIGHT, in_bounds, lockstep_cycles,
                                    lockstep_spikes, lockstep_table_spikes, new_lockstep)
 from swarmlab.snn.processor import NetArrays, compile_networks
+
+# rough cost of the compiled network, for the preflight estimate: seconds per agent per neuron-cycle
+NEURON_CYCLE_SECONDS = 2e-9
 
 
 @dataclass
@@ -51,14 +55,15 @@ class SNNController(Controller):
     lanes = FIXED_LANES  # agents advanced together: 16 episodes of 10, ~2.5x cheaper per agent-tick than 10 alone
 
     def __init__(self, cfg: SNNConfig, dynamics=None, sensor=None, encoder=None, decoder=None, **_):
-        if encoder is None or decoder is None:
-            raise ConfigError("controller=snn: needs an encoder and a decoder (groups `encoder`, `decoder`)")
+        if encoder is None or decoder is None or dynamics is None or sensor is None:
+            raise ConfigError("controller=snn: needs a dynamics, a sensor, an encoder and a decoder "
+                              "(groups `dynamics`, `sensor`, `encoder`, `decoder`)")
         self.cfg = cfg
         self.encoder = encoder
         self.decoder = decoder
-        self.v_max = dynamics.v_max if dynamics is not None else 0.2
-        self.w_max = dynamics.w_max if dynamics is not None else 2.0
-        self.n_values = int(sensor.n_values) if sensor is not None else 2
+        self.v_max = dynamics.v_max
+        self.w_max = dynamics.w_max
+        self.n_values = int(sensor.n_values)
         self.params: CaspianParams = CASPIAN_PAPER_PARAMS
         self._codec_key: bytes | None = None  # genome_key's tail: misc, encoder and decoder parameters
 
@@ -119,6 +124,89 @@ class SNNController(Controller):
         path = Path(run_dir) / "best_network.json"
         genome.save(path)
         return [path]
+
+    @classmethod
+    def claims_file(cls, data) -> bool:
+        return isinstance(data, dict) and "Nodes" in data  # a TENNlab network JSON
+
+    def check_genome_data(self, data, source: str) -> None:
+        if isinstance(data, dict) and "Nodes" in data:
+            check_network_data(data, source, self.params)
+
+    @classmethod
+    def cost(cls, configs: dict, n_agents: int) -> dict:
+        """A network of the optimiser's starting size, run for `pre` cycles and the decoder's window
+        every tick; processor state with its delay ring per lane (a task advances up to `lanes`
+        agents together)."""
+        neurons = 6 + int(getattr(configs.get("optimizer"), "starting_nodes", 10)) * 4
+        cycles = int(configs["controller"].pre) + int(getattr(configs.get("decoder"), "cycles", 10))
+        lanes = max(n_agents, int(cls.lanes) // n_agents * n_agents)
+        return {"task_bytes": (lanes + 15) // 16 * 16 * neurons * 300 * 4,  # int32 ring entries
+                "genome_bytes": neurons * 64, "agent_tick_seconds": NEURON_CYCLE_SECONDS * neurons * cycles}
+
+    def trace(self, genome: Network, readings):
+        """The agent's network cycle by cycle under this controller's encoder and wrapper."""
+        from swarmlab.snn.inspect import trace
+
+        return trace(genome, readings, pre=self.cfg.pre, run_cycles=self.decoder.window, x86_wrap=self.cfg.x86_wrap,
+                     encoder=self.encoder)
+
+
+def check_network_data(data: dict, source: str, proc: CaspianParams = CASPIAN_PAPER_PARAMS) -> None:
+    """A TENNlab network file's values within both the ranges it declares (Properties) and the
+    processor's, before anything is clipped or run."""
+    ranges = {"node": proc.node_ranges(), "edge": proc.edge_ranges()}
+    assoc = data.get("Associated_Data")
+    declared_proc = assoc.get("processor") if isinstance(assoc, dict) else None
+    if isinstance(declared_proc, dict):
+        try:
+            declared = CaspianParams.from_dict(declared_proc)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f"{source}: Associated_Data.processor: {exc}") from None
+        for kind, got in (("node", declared.node_ranges()), ("edge", declared.edge_ranges())):
+            for name, (lo, hi) in got.items():
+                plo, phi = ranges[kind][name]
+                if lo < plo or hi > phi:
+                    raise ConfigError(f"{source}: Associated_Data.processor declares {kind} {name} range [{lo}, {hi}]; "
+                                      f"the Caspian processor supports [{plo}, {phi}]")
+    props = data.get("Properties")
+    if not isinstance(props, dict):
+        return  # the network loader names the malformed part
+    for kind, key, items_key in (("node", "node_properties", "Nodes"), ("edge", "edge_properties", "Edges")):
+        plist = props.get(key)
+        if not isinstance(plist, list):
+            return
+        index = {}
+        for p in plist:
+            if not isinstance(p, dict) or p.get("name") not in ranges[kind]:
+                continue
+            name = p["name"]
+            lo, hi = p.get("min_value"), p.get("max_value")
+            plo, phi = ranges[kind][name]
+            for what, v in (("min_value", lo), ("max_value", hi)):
+                if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
+                    raise ConfigError(f"{source}: Properties.{key} {name} {what}: expected a finite number, got {v!r}")
+            if lo > hi or lo < plo or hi > phi:
+                raise ConfigError(f"{source}: Properties.{key} {name} range [{lo:g}, {hi:g}] lies outside the "
+                                  f"processor's range [{plo}, {phi}]")
+            if isinstance(p.get("index"), int):
+                index[p["index"]] = (name, lo, hi)
+        items = data.get(items_key)
+        if not isinstance(items, list):
+            return
+        for item in items:
+            vals = item.get("values") if isinstance(item, dict) else None
+            if not isinstance(vals, list):
+                continue
+            label = f"node {item.get('id')}" if kind == "node" else f"edge {item.get('from')}->{item.get('to')}"
+            for i, v in enumerate(vals):
+                if i not in index:
+                    continue
+                name, lo, hi = index[i]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ConfigError(f"{source}: {label} {name}: expected a finite number, got {v!r}")
+                if not lo <= v <= hi:
+                    raise ConfigError(f"{source}: {label} {name} {v:g} outside the declared range [{lo:g}, {hi:g}]")
 
 
 assert len(NetArrays._fields) == 14  # _unpack below spells the layout out

@@ -10,6 +10,7 @@ Compiled interface: `init(params, candidate, n)` -> per-agent state, and
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,9 +40,12 @@ class SymbolicController(Controller):
     n_genes = len(GENES)
 
     def __init__(self, cfg: SymbolicConfig, dynamics=None, **_):
+        if dynamics is None:
+            raise ConfigError("controller=symbolic: needs a dynamics (group `dynamics`): its v_max and w_max "
+                              "scale the genes")
         self.cfg = cfg
-        self.v_max = dynamics.v_max if dynamics is not None else 0.2
-        self.w_max = dynamics.w_max if dynamics is not None else 2.0
+        self.v_max = dynamics.v_max
+        self.w_max = dynamics.w_max
 
     def quantise(self, genomes: np.ndarray) -> np.ndarray:
         g = np.clip(np.asarray(genomes, dtype=float), 0.0, 1.0)
@@ -74,6 +78,15 @@ class SymbolicController(Controller):
         if not isinstance(g, list) or len(g) != self.n_genes or not all(isinstance(x, (int, float)) for x in g):
             raise ConfigError(f"{source}: expected key 'genome' with {self.n_genes} numbers {GENES}")
         return np.asarray(g, dtype=float)
+
+    def check_genome_data(self, data, source: str) -> None:
+        """Genes are numbers in [0, 1] (no NaN, no booleans), before `genome_from_json` rounds them."""
+        genes = data.get("genome") if isinstance(data, dict) else None
+        if not isinstance(genes, list):
+            raise ConfigError(f"{source}: expected key 'genome' with a list of numbers in [0, 1]")
+        for i, g in enumerate(genes):
+            if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and 0 <= g <= 1):
+                raise ConfigError(f"{source}: genome[{i}]: expected a number in [0, 1], got {g!r}")
 
 
 @njit(cache=True)

@@ -1,0 +1,17 @@
+# @package _global_
+# Tiny settings: a run in seconds, for tests and a first try (`experiment=smoke`).
+# One epoch of a 60-tick episode, no held-out scoring, no figures, no progress bar,
+# no tracking; name a value again on the command line to change it (epochs=3 logger=mlflow).
+defaults:
+  - override /logger: none
+
+epochs: 1
+eval_seeds: 0
+progress: false
+figures: false
+world:
+  ticks: 60
+fitness:
+  window: 30
+tags:
+  experiment: smoke
