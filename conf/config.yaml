@@ -13,7 +13,8 @@ defaults:
   - fitness: circliness
   - optimizer: cmaes
   - evaluator: local
-  - logger: mlflow
+  # list-valued: +reporter=NAME adds one, ~reporter.NAME drops one, reporter=[a,b] picks exactly
+  - reporter: [history, progress, checkpoint, test, figures, animation, mlflow]
   - experiment: null
 
 seed: 0
@@ -43,6 +44,10 @@ hydra:
       swarmlab: evolve local rules that make a robot swarm show an emergent behaviour.
       Pick a component with group=option (base_* entries are the schemas YAML options extend),
       override any value with key=value, sweep with -m key=a,b,c.
+  job_logging:
+    handlers:
+      file:  # swarmlab.log in the run directory, made only when something is logged
+        delay: true
   job:
     name: swarmlab
     chdir: false

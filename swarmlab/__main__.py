@@ -97,6 +97,8 @@ def check_group_choices(parsed: list, loader) -> None:
             values = list(o.sweep_string_iterator())
         elif o.is_sweep_override():
             continue
+        elif isinstance(o.value(), list):  # a list-valued group: reporter=[history,checkpoint]
+            values = [str(v) for v in o.value()]
         else:
             values = [o.get_value_element_as_str()]
         for v in values:

@@ -23,6 +23,7 @@ def smoke_settings() -> list[str]:
     out = []
     for entry in preset.pop("defaults", []):
         (key, value), = entry.items()
+        value = f"[{','.join(map(str, value))}]" if isinstance(value, list) else value  # a list-valued group
         out.append(f"{key.removeprefix('override /')}={value}")
     preset.pop("tags", None)  # the preset's name, not a setting
 

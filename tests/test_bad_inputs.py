@@ -130,7 +130,7 @@ CLI = [
     ("world=nope", "world=nope", None, False),
     ("dynamics=nope", "dynamics=nope", None, False),
     ("evaluator=nope", "evaluator=nope", None, False),
-    ("logger=nope", "logger=nope", None, False),
+    ("+reporter=nope", "reporter=nope", None, False),
     ("decoder=nope", "decoder=nope", None, False),
     ("encoder=nope", "encoder=nope", None, False),
     ("optimizer=eons", "optimizer=eons", None, False),
@@ -255,17 +255,17 @@ CLI = [
     ("evaluator=joblib evaluator.backend=nope", "evaluator.backend", None, False),
     ("evaluator=joblib evaluator.threads_per_job=0", "evaluator.threads_per_job", None, False),
     # tracking store
-    ("logger.timeout_seconds=-1", "logger.timeout_seconds", None, False),
-    ("logger.timeout_seconds=0", "logger.timeout_seconds", None, False),
-    ("logger.lock_seconds=nan", "logger.lock_seconds", None, False),
-    ("logger.experiment_name=", "logger.experiment_name", None, False),
-    ("logger.tracking_uri=bogus://x", "logger.tracking_uri", None, True),
-    ("logger.tracking_uri=sqlite://nothree", "logger.tracking_uri", None, True),
-    ("logger.tracking_uri=http://127.0.0.1:9", "logger.tracking_uri", None, True),
-    ("logger.tracking_uri=sqlite:///{tmp}/bad.db", "bad.db", "corrupt_db", True),
-    ("logger.tracking_uri=sqlite:///{tmp}/dbdir", "dbdir", "dir_db", True),
-    ("logger.tracking_uri=sqlite:///{tmp}/file/sub/mlflow.db", "logger.tracking_uri", "file", True),
-    ("logger.artifact_location={tmp}/file/art", "logger.artifact_location", "file", True),
+    ("reporter.mlflow.timeout_seconds=-1", "reporter.mlflow.timeout_seconds", None, False),
+    ("reporter.mlflow.timeout_seconds=0", "reporter.mlflow.timeout_seconds", None, False),
+    ("reporter.mlflow.lock_seconds=nan", "reporter.mlflow.lock_seconds", None, False),
+    ("reporter.mlflow.experiment_name=", "reporter.mlflow.experiment_name", None, False),
+    ("reporter.mlflow.tracking_uri=bogus://x", "reporter.mlflow.tracking_uri", None, True),
+    ("reporter.mlflow.tracking_uri=sqlite://nothree", "reporter.mlflow.tracking_uri", None, True),
+    ("reporter.mlflow.tracking_uri=http://127.0.0.1:9", "reporter.mlflow.tracking_uri", None, True),
+    ("reporter.mlflow.tracking_uri=sqlite:///{tmp}/bad.db", "bad.db", "corrupt_db", True),
+    ("reporter.mlflow.tracking_uri=sqlite:///{tmp}/dbdir", "dbdir", "dir_db", True),
+    ("reporter.mlflow.tracking_uri=sqlite:///{tmp}/file/sub/mlflow.db", "reporter.mlflow.tracking_uri", "file", True),
+    ("reporter.mlflow.artifact_location={tmp}/file/art", "reporter.mlflow.artifact_location", "file", True),
     # output and run directories, resume
     ("hydra.run.dir={tmp}/file/run", "hydra.run.dir", "file", False),
     ("hydra.run.dir={tmp}/done", "hydra.run.dir", "finished", True),
@@ -555,7 +555,7 @@ def test_bad_plugins_in_a_real_process(name, tmp_path):
         plugins.mkdir()
         (plugins / "bad_plugin.py").write_text(source)
     before = _listing(tmp_path)
-    r = run_cli(["epochs=1", "logger=none"], cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(plugins)}, timeout=120)
+    r = run_cli(["epochs=1", "~reporter.mlflow"], cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(plugins)}, timeout=120)
     _one_line(r.returncode, r.stderr, needle)
     assert {k for k in _listing(tmp_path) if "__pycache__" not in k} == set(before)
 

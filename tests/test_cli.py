@@ -14,7 +14,7 @@ def _run_dir(base: Path) -> Path:
 
 
 def test_main_job_smoke_and_evaluate(tmp_path):
-    r = run_cli(["epochs=3", "optimizer.popsize=8", "world.ticks=200", "fitness.window=100", "logger=none"], cwd=tmp_path)
+    r = run_cli(["epochs=3", "optimizer.popsize=8", "world.ticks=200", "fitness.window=100", "~reporter.mlflow"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     run = _run_dir(tmp_path)
     summary = json.loads((run / "summary.json").read_text())

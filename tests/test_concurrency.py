@@ -7,7 +7,7 @@ import pytest
 
 from conftest import SMOKE
 
-TINY = [*SMOKE, "logger=mlflow", "optimizer.popsize=4"]
+TINY = [*SMOKE, "+reporter=mlflow", "optimizer.popsize=4"]
 
 
 @pytest.mark.slow

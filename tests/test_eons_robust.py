@@ -35,7 +35,7 @@ def test_paper_snn_first_epochs_unchanged(tmp_path):
     from swarmlab.core.assembly import compose
     from swarmlab.run.experiment import Experiment
 
-    cfg = compose(["experiment=paper_snn", "seed=1", "epochs=10", "logger=none", "figures=false",
+    cfg = compose(["experiment=paper_snn", "seed=1", "epochs=10", "~reporter.mlflow", "figures=false",
                    "progress=false"])
     exp = Experiment(cfg, tmp_path)
     exp.run()
@@ -170,7 +170,7 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
     from swarmlab.core.assembly import compose
     from swarmlab.run.experiment import Experiment
 
-    cfg = compose(["seed=3", "epochs=2", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
+    cfg = compose(["seed=3", "epochs=2", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
                    "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]",
                    "eval_seeds=0"])  # the end-of-run held-out scoring would add a third call
     exp = Experiment(cfg, tmp_path)
@@ -194,7 +194,7 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
     from swarmlab.core.assembly import build_episode, component_configs, compose
     from swarmlab.run.spawns import race_spawns, score_epoch
 
-    cfg = compose(["seed=4", "logger=none", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20",
+    cfg = compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20",
                    "race_top=3", "race_spawns=2"])
     configs = component_configs(cfg)
     episode = build_episode(configs)
@@ -215,16 +215,16 @@ def test_racing_rescores_the_best_on_more_spawns(tmp_path):
     np.testing.assert_allclose(got.fitness[rest], base[rest] - shift, rtol=0, atol=1e-15)
     assert got.fitness[rest].max() <= got.fitness[top].min()
     assert shift > 0  # this draw has an unraced candidate scoring above a raced one's mean
-    off = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+    off = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
                                                             "world.ticks=40", "fitness.window=20"]), epoch=2)
     np.testing.assert_array_equal(off.fitness, base)
     assert off.episodes == 6 and len(off.raced) == 0
     cut = float(np.sort(base)[-2])  # race_min: only the two scoring at least this are raced
-    two = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+    two = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
                                                             "world.ticks=40", "fitness.window=20", "race_top=3",
                                                             "race_spawns=2", f"race_min={cut!r}"]), epoch=2)
     assert sorted(two.raced) == sorted(top[:2]) and two.episodes == 6 + 2 * 2
-    none = score_epoch(evaluator, episode, genomes, compose(["seed=4", "logger=none", "optimizer.popsize=6",
+    none = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
                                                              "world.ticks=40", "fitness.window=20", "race_top=3",
                                                              "race_spawns=2", "race_min=2.0"]), epoch=2)
     np.testing.assert_array_equal(none.fitness, base)
@@ -246,7 +246,7 @@ def test_fixed_racing_spawns_stay_the_same():
                                    * np.ones((1, len(spawn_seeds))))
 
     for fixed, same in ((True, True), (False, False)):
-        cfg = compose(["seed=1", "logger=none", "race_top=2", "race_spawns=3", f"race_fixed={str(fixed).lower()}"])
+        cfg = compose(["seed=1", "~reporter.mlflow", "race_top=2", "race_spawns=3", f"race_fixed={str(fixed).lower()}"])
         spy = Spy()
         for epoch in (0, 1, 2):
             score_epoch(spy, None, [0, 1, 2, 3], cfg, epoch)
@@ -289,7 +289,7 @@ def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, e
     from swarmlab.core.assembly import compose
     from swarmlab.run.experiment import Experiment
 
-    cfg = compose(["seed=2", "epochs=50", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
+    cfg = compose(["seed=2", "epochs=50", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
                    "world.ticks=20", "fitness.window=10", "eval_seeds=0", f"max_episodes={budget}", *extra])
     summary = Experiment(cfg, tmp_path).run()
     history = [json.loads(line) for line in (tmp_path / "history.jsonl").read_text().splitlines()]
@@ -307,7 +307,7 @@ def test_history_keeps_plain_scores_when_racing(tmp_path):
     from swarmlab.core.assembly import compose
     from swarmlab.run.experiment import Experiment
 
-    common = ["seed=4", "epochs=1", "logger=none", "figures=false", "progress=false", "optimizer.popsize=6",
+    common = ["seed=4", "epochs=1", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=6",
               "world.ticks=40", "fitness.window=20", "eval_seeds=0"]
     lines = {}
     for name, extra in [("plain", []), ("raced", ["race_top=3", "race_spawns=2"])]:

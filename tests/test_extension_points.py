@@ -154,7 +154,7 @@ def test_encoder_and_decoder_plugins_run_in_the_snn(tmp_path, codec):
 def test_optimizer_evaluator_logger_plugins(tmp_path):
     d = plugin_dir(tmp_path, "ext_run", "ext_fitness")
     args = ["optimizer=fixed", "evaluator=recording", f"evaluator.path={tmp_path / 'evals.txt'}",
-            "logger=events", f"logger.path={tmp_path / 'events.jsonl'}", "fitness=mean_radius",
+            "+reporter=events", f"reporter.events.path={tmp_path / 'events.jsonl'}", "fitness=mean_radius",
             "world.ticks=60", "epochs=5", "figures=false", "progress=false", "eval_seeds=0"]  # epochs only
     swarmlab(tmp_path, d, args)
     s = summary(tmp_path)
@@ -164,12 +164,12 @@ def test_optimizer_evaluator_logger_plugins(tmp_path):
     # the fixed population is three copies of one genome: the score cache simulates it once
     assert (tmp_path / "evals.txt").read_text().split() == ["1"]
     events = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
-    assert [e["event"] for e in events] == ["start", "epoch", "epoch", "finish"]
+    assert [e["event"] for e in events] == ["start", "epoch", "epoch", "finish", "close"]
     assert [h["cached"] for h in history(tmp_path)] == [2, 3]
     # without the cache the evaluator gets every candidate of both epochs
     again = tmp_path / "uncached"
     again.mkdir()
-    swarmlab(again, d, [*args[:2], f"evaluator.path={again / 'evals.txt'}", "logger=none", *args[5:],
+    swarmlab(again, d, [*args[:2], f"evaluator.path={again / 'evals.txt'}", "~reporter.mlflow", *args[5:],
                         "cache_scores=false"])
     assert (again / "evals.txt").read_text().split() == ["3", "3"]
     assert summary(again)["best_fitness"] == s["best_fitness"]

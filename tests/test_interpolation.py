@@ -15,7 +15,7 @@ from conftest import run_cli
 from swarmlab.core import assembly, registry
 from swarmlab.core.errors import ConfigError
 
-TINY = ["epochs=1", "eval_seeds=0", "logger=none", "figures=false", "progress=false", "optimizer.popsize=4",
+TINY = ["epochs=1", "eval_seeds=0", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
         "evaluator.threads=1"]
 
 # a fitness whose score is its own `dt * scale`: `dt` defaults to the dynamics' tick length by

@@ -129,7 +129,7 @@ def test_authors_networks():
 
 
 def test_episode_is_unchanged_and_dead_twins_share_a_score(monkeypatch):
-    configs = component_configs(compose(["controller=snn", "logger=none", "world.ticks=200", "fitness.window=100"]))
+    configs = component_configs(compose(["controller=snn", "~reporter.mlflow", "world.ticks=200", "fitness.window=100"]))
     episode = build_episode(configs)
     big = Network.load(DATA / "authors_mill_52node.json")
     twin = big.copy()

@@ -203,7 +203,7 @@ STATEFUL_WORLD_WITHOUT_INIT = '''
 ])
 def test_a_broken_plugin_is_refused_in_one_line(tmp_path, case, source, needle):
     d = _bad_plugin(tmp_path, "notick_plugin" if case == "kernel" else f"{case}_plugin", source)
-    r = run_cli(["epochs=1", "logger=none"], cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(d)})
+    r = run_cli(["epochs=1", "~reporter.mlflow"], cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(d)})
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
     assert needle in lines[0] and ("bad" in lines[0] or "_plugin" in lines[0]), lines[0]
@@ -225,7 +225,7 @@ def test_bad_plugin_yaml_and_missing_plugin_dir(tmp_path):
 def test_plugin_presets_from_any_directory(tmp_path):
     """plugins/conf/experiment/*.yaml compose like built-in presets, from outside the checkout."""
     args = ["experiment=aggregation_symbolic", "epochs=1", "optimizer.popsize=4", "world.ticks=60",
-            "fitness.window=30", "logger=none", "figures=false", "progress=false"]
+            "fitness.window=30", "~reporter.mlflow", "figures=false", "progress=false"]
     r = run_cli(args, cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(ROOT / "plugins")})
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
@@ -250,7 +250,7 @@ def test_entry_point_plugin(tmp_path):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: mypkg\nVersion: 1.0\n")
     (dist / "entry_points.txt").write_text("[swarmlab.plugins]\nmypkg = mypkg\n")
     env = {"PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")])}
-    r = run_cli(["fitness=ep_mean", "epochs=1", "optimizer.popsize=4", "world.ticks=30", "logger=none",
+    r = run_cli(["fitness=ep_mean", "epochs=1", "optimizer.popsize=4", "world.ticks=30", "~reporter.mlflow",
                  "figures=false", "progress=false"], cwd=tmp_path, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())

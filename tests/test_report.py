@@ -12,7 +12,7 @@ from swarmlab.run import experiment
 from swarmlab.tools import report
 from swarmlab.run.naming import overrides_hash, run_name
 
-TINY = ["world.ticks=100", "fitness.window=50", "logger=none", "progress=false", "figures=false", "eval_seeds=6"]
+TINY = ["world.ticks=100", "fitness.window=50", "~reporter.mlflow", "progress=false", "figures=false", "eval_seeds=6"]
 PIPELINES = {
     "sym": ["experiment=paper_symbolic", "epochs=4", "optimizer.popsize=6"],
     "snn": ["experiment=paper_snn", "epochs=3", "optimizer.population_size=6"],
@@ -198,7 +198,7 @@ def test_run_names_say_what_a_run_is():
     short = run_name(paper, ["experiment=paper_snn", "epochs=100"])
     assert short.startswith("paper_snn/snn-eons/s0/") and short != run_name(paper, ["epochs=200"])
     # where a run executes, what it prints and where it logs leave the name alone
-    assert overrides_hash(["evaluator.threads=1", "progress=false", "logger=none", "seed=3", "hydra.run.dir=x"]) == ""
+    assert overrides_hash(["evaluator.threads=1", "progress=false", "~reporter.mlflow", "seed=3", "hydra.run.dir=x"]) == ""
     assert overrides_hash(["epochs=100", "world.n_agents=20"]) == overrides_hash(["world.n_agents=20", "epochs=100"])
 
 

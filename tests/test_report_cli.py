@@ -6,7 +6,7 @@ import pytest
 
 from conftest import SMOKE, run_cli
 
-SMALL = [*SMOKE, "logger=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true", "eval_seeds=4"]
+SMALL = [*SMOKE, "+reporter=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true", "eval_seeds=4"]
 
 
 def client(tmp_path):
@@ -52,6 +52,6 @@ def test_sweep_report_and_evaluate_in_mlflow(tmp_path):
 
 @pytest.mark.slow
 def test_verbose_lets_library_lines_through(tmp_path):
-    r = run_cli([*SMALL, "eval_seeds=0", "verbose=true", "logger=mlflow"], cwd=tmp_path, timeout=600)
+    r = run_cli([*SMALL, "eval_seeds=0", "verbose=true"], cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "Creating initial MLflow database" in r.stdout + r.stderr

@@ -13,7 +13,7 @@ import pytest
 from conftest import SMOKE, run_cli
 from swarmlab.run import rundir
 
-TINY = [*SMOKE, "logger=mlflow", "optimizer.popsize=6", "seed=1"]  # MLflow: each step logged once
+TINY = [*SMOKE, "+reporter=mlflow", "optimizer.popsize=6", "seed=1"]  # MLflow: each step logged once
 VOLATILE = {"sim_seconds", "opt_seconds", "epoch_seconds", "wall_seconds"}
 
 
@@ -106,10 +106,10 @@ def test_resume_repairs_history_and_logs_every_step_once(tmp_path):
 
 def test_resume_with_other_settings_is_refused(tmp_path):
     d = tmp_path / "run"
-    assert run_cli(TINY + ["epochs=2", "logger=none", f"hydra.run.dir={d}"], cwd=tmp_path).returncode == 0
+    assert run_cli(TINY + ["epochs=2", "~reporter.mlflow", f"hydra.run.dir={d}"], cwd=tmp_path).returncode == 0
     (d / "summary.json").unlink()
     before = (d / "checkpoint.pkl").read_bytes()
-    r = run_cli(TINY + ["epochs=3", "logger=none", "optimizer.popsize=8", f"hydra.run.dir={d}"], cwd=tmp_path)
+    r = run_cli(TINY + ["epochs=3", "~reporter.mlflow", "optimizer.popsize=8", f"hydra.run.dir={d}"], cwd=tmp_path)
     assert r.returncode == 2 and "optimizer.popsize" in one_line(r)
     assert (d / "checkpoint.pkl").read_bytes() == before and epochs(d) == [1, 2]
 
@@ -118,7 +118,7 @@ def test_a_directory_in_use_is_refused(tmp_path):
     d = tmp_path / "run"
     d.mkdir()
     with rundir.DirLock(d):
-        r = run_cli(TINY + ["epochs=1", "logger=none", f"hydra.run.dir={d}"], cwd=tmp_path)
+        r = run_cli(TINY + ["epochs=1", "~reporter.mlflow", f"hydra.run.dir={d}"], cwd=tmp_path)
     assert r.returncode == 2 and "in use" in one_line(r)
     assert not (d / "history.jsonl").exists()
 
@@ -129,7 +129,7 @@ def test_failed_resume_leaves_the_directory_as_it_was(tmp_path):
     (d / "checkpoint.pkl").write_bytes(pickle.dumps({"epoch": 2, "optimizer": {"es": b"garbage"}}))
     (d / "history.jsonl").write_text('{"epoch": 1}\n{"epoch": 2}\n')
     before = sorted(p.name for p in d.iterdir())
-    r = run_cli([f"resume={d}", "epochs=3", "logger=none", "progress=false"], cwd=tmp_path)
+    r = run_cli([f"resume={d}", "epochs=3", "~reporter.mlflow", "progress=false"], cwd=tmp_path)
     assert r.returncode == 2 and "checkpoint" in one_line(r)
     assert sorted(p.name for p in d.iterdir() if p.name != rundir.LOCK) == before  # no outcmaes/, no figures/
 

@@ -76,7 +76,7 @@ def test_corrupt_checkpoint_one_line_and_untouched(tmp_path):
     (run / "checkpoint.pkl").write_bytes(b"not a checkpoint")
     (run / "history.jsonl").write_text('{"epoch": 1}\n')
     before = {p.name: p.read_bytes() for p in run.iterdir()}
-    r = run_cli([f"resume={run}", "epochs=2", "logger=none"], cwd=tmp_path)
+    r = run_cli([f"resume={run}", "epochs=2", "~reporter.mlflow"], cwd=tmp_path)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "checkpoint" in lines[0], r.stderr
     assert {p.name: p.read_bytes() for p in run.iterdir() if p.name in before} == before

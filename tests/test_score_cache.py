@@ -24,7 +24,7 @@ class CountingEvaluator:
 
 
 def _setup(overrides):
-    configs = component_configs(compose(["logger=none", *SHORT, *overrides]))
+    configs = component_configs(compose(["~reporter.mlflow", *SHORT, *overrides]))
     episode = build_episode(configs)
     return episode, CountingEvaluator(registry.evaluators.build(configs["evaluator"]))
 
@@ -72,7 +72,7 @@ def test_networks_keyed_by_everything_the_kernel_sees():
 
 def test_runs_are_the_same_with_and_without_the_cache(tmp_path):
     """EONS keeps elites and unmutated children: the cache serves them, the history is identical."""
-    common = ["experiment=paper_snn", "epochs=4", "logger=none", "figures=false", "progress=false", "eval_seeds=0",
+    common = ["experiment=paper_snn", "epochs=4", "~reporter.mlflow", "figures=false", "progress=false", "eval_seeds=0",
               "optimizer.population_size=20", *SHORT]
     hist = {}
     for flag in ("true", "false"):

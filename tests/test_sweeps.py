@@ -6,7 +6,7 @@ import pytest
 
 from conftest import ROOT, SMOKE, run_cli, smoke_settings
 
-TINY = [*SMOKE, "logger=mlflow"]  # the sweeps are tracked
+TINY = [*SMOKE, "+reporter=mlflow"]  # the sweeps are tracked
 
 
 def store(tmp_path):

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import SMOKE, run_cli
 
-SMALL = [*SMOKE, "logger=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true"]  # figures/ is an artifact
+SMALL = [*SMOKE, "+reporter=mlflow", "epochs=3", "optimizer.popsize=6", "figures=true"]  # figures/ is an artifact
 
 
 def client(tmp_path):
@@ -52,9 +52,9 @@ def test_joblib_multirun_on_fresh_store_records_parent_and_children(tmp_path):
 
 
 def test_unreachable_tracking_uri_fails_before_compute(tmp_path):
-    r = run_cli(SMALL + ["logger.tracking_uri=http://127.0.0.1:9"], cwd=tmp_path, timeout=120)
+    r = run_cli(SMALL + ["reporter.mlflow.tracking_uri=http://127.0.0.1:9"], cwd=tmp_path, timeout=120)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert r.returncode != 0 and len(lines) == 1 and "logger.tracking_uri" in lines[0], r.stderr
+    assert r.returncode != 0 and len(lines) == 1 and "reporter.mlflow.tracking_uri" in lines[0], r.stderr
     assert not list(tmp_path.rglob("history.jsonl")) and not list(tmp_path.rglob("summary.json"))
 
 
@@ -69,7 +69,7 @@ def test_unwritable_output_directory(tmp_path, how):
     else:
         blocked = tmp_path / "file"
         blocked.write_text("keep me")
-    r = run_cli(SMALL + ["logger=none", f"hydra.run.dir={blocked / 'run'}"], cwd=tmp_path)
+    r = run_cli(SMALL + ["~reporter.mlflow", f"hydra.run.dir={blocked / 'run'}"], cwd=tmp_path)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "hydra.run.dir" in lines[0], r.stderr
     assert not list(tmp_path.rglob("summary.json")) and not list(tmp_path.rglob("history.jsonl"))
@@ -80,9 +80,9 @@ def test_unwritable_output_directory(tmp_path, how):
 def test_unwritable_store_one_line(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("a file where the store directory should be")
-    r = run_cli(SMALL + [f"logger.tracking_uri=sqlite:///{blocker}/sub/mlflow.db"], cwd=tmp_path)
+    r = run_cli(SMALL + [f"reporter.mlflow.tracking_uri=sqlite:///{blocker}/sub/mlflow.db"], cwd=tmp_path)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert r.returncode != 0 and len(lines) == 1 and "logger.tracking_uri" in lines[0], r.stderr
+    assert r.returncode != 0 and len(lines) == 1 and "reporter.mlflow.tracking_uri" in lines[0], r.stderr
     assert blocker.read_text().startswith("a file")
 
 

@@ -7,9 +7,8 @@ import swarmlab.components.dynamics  # noqa: F401
 import swarmlab.components.encoders  # noqa: F401
 import swarmlab.components.evaluators  # noqa: F401
 import swarmlab.components.fitness  # noqa: F401
-import swarmlab.components.loggers  # noqa: F401
 import swarmlab.components.optimizers.cmaes  # noqa: F401
 import swarmlab.components.optimizers.eons  # noqa: F401
+import swarmlab.components.reporters  # noqa: F401
 import swarmlab.components.sensors  # noqa: F401
-import swarmlab.run.tracking  # noqa: F401
 import swarmlab.components.world  # noqa: F401

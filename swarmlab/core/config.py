@@ -42,7 +42,7 @@ class SwarmlabConfig:
     fitness: Any = MISSING
     optimizer: Any = MISSING
     evaluator: Any = MISSING
-    logger: Any = MISSING
+    reporter: Any = field(default_factory=dict)  # list-valued group: name -> config (conf/config.yaml)
     tags: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:

@@ -314,19 +314,55 @@ class Evaluator(Component):
         pass
 
 
-class Logger(Component):
-    """Receives the run's events. Context: none."""
+class Reporter(Component):
+    """One side effect of a run: history, progress, checkpoints, tracking, figures, test scoring,
+    animation are each a reporter (neat-python's ReporterSet, Lightning's callbacks), so the
+    experiment loop reads ask -> evaluate -> tell -> report and imports no renderer and no tracker.
+    Context: none. `reporter` is a list-valued group: the default list is in conf/config.yaml;
+    `+reporter=NAME` adds one, `~reporter.NAME` drops one, `reporter=[a,b]` picks exactly these.
 
-    required = ("start", "log_epoch", "finish")
+    Every hook gets `run`, the experiment (`swarmlab.run.experiment.Experiment`): `cfg` (the
+    composed config), `configs` (every group's typed config), `run_dir`, `episode`, `evaluator`,
+    `optimizer` (`optimizer.best`), `epoch`, `episodes`, `wall_seconds()`, `reporters` (the set),
+    `publish(metrics, step)` (hands numbers to every reporter's `on_metrics`) and `artifacts()`
+    (the run's files: its own and every reporter's `artifacts`).
 
-    def start(self, cfg, run_dir, configs, run_id=None) -> str | None:
-        return run_id
+    Hooks run in ascending `order`, ties in config order: history 10, progress 20, test 40,
+    figures 60, animation 70, mlflow 90, checkpoint 100 (a checkpoint is written once every
+    reporter has taken the epoch; plugins default to 50).
+    """
 
-    def log_epoch(self, epoch: int, record: dict) -> None:
-        pass
+    required = ("on_start", "on_epoch", "on_finish", "on_close")
+    order: ClassVar[int] = 50
 
-    def finish(self, status: str, run_dir) -> None:
-        pass
+    def on_start(self, run) -> None:
+        """Before the first epoch (of this process: a resumed run starts again here)."""
+
+    def on_epoch(self, run, record: dict) -> None:
+        """After every epoch; `record` is the epoch's line of history.jsonl."""
+
+    def on_flush(self, run) -> None:
+        """Before a checkpoint is written: make what was reported so far durable."""
+
+    def on_finish(self, run, summary: dict) -> None:
+        """The run ended normally, before summary.json is written: add results to `summary`."""
+
+    def on_close(self, run, status: str) -> None:
+        """Always, last: status is FINISHED, FAILED or KILLED (summary.json exists when FINISHED)."""
+
+    def on_metrics(self, run, metrics: dict, step: int) -> None:
+        """Numbers another reporter published (e.g. the test scores)."""
+
+    def artifacts(self, run) -> list[Path]:
+        """Files of the run this reporter wrote (a tracking reporter archives them)."""
+        return []
+
+    def state(self) -> Any:
+        """What a resume needs of this reporter (kept in the checkpoint; plain data)."""
+        return None
+
+    def restore(self, state: Any) -> None:
+        """The value `state()` returned when the checkpoint was written."""
 
 
 # The groups, in the order of the data path; written once, here.
@@ -340,7 +376,7 @@ CONTRACTS: dict[str, type[Component]] = {
     "fitness": Fitness,
     "optimizer": Optimizer,
     "evaluator": Evaluator,
-    "logger": Logger,
+    "reporter": Reporter,
 }
 
 

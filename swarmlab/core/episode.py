@@ -245,6 +245,16 @@ class Episode:
         # episodes of one candidate run side by side when its controller advances agents together
         self.episodes_together = max(1, int(getattr(controller, "lanes", 1)) // max(1, world.n_agents))
 
+    def kernel_cached(self) -> bool:
+        """Whether the batch kernel's machine code is in numba's on-disk cache already (False:
+        the first call compiles it, which takes from seconds to a minute)."""
+        if self.kernel.signatures:
+            return True
+        try:
+            return Path(self.kernel._cache._cache_file._index_path).is_file()  # numba's cache index
+        except AttributeError:  # another numba's layout: say nothing rather than guess
+            return True
+
     def run_jobs(self, controller_params, job_candidate, job_spawn, spawn_seeds, record=False):
         """Run explicit (candidate, spawn) jobs; returns series [J, T, K] and trajectory."""
         pos0, heading0 = self.world.spawn(spawn_seeds)

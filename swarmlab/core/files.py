@@ -10,6 +10,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from swarmlab.core.errors import ConfigError
+
 
 def atomic_write_bytes(path: Path, data: bytes, sync: bool = False) -> None:
     path = Path(path)
@@ -74,3 +76,20 @@ class LineLog:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _first_existing(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_creatable(field: str, directory: Path, what: str) -> None:
+    """`directory` exists as a writable directory, or could be made (no file in the way, writable parent)."""
+    directory = Path(directory).absolute()
+    base = _first_existing(directory)
+    if not base.is_dir():
+        raise ConfigError(f"{field}: {what} {directory} lies under {base}, which is a file, not a directory")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise ConfigError(f"{field}: cannot create {what} {directory} ({base} is not writable)")

@@ -69,8 +69,10 @@ class Registry:
                                   f"contract: missing {', '.join(missing)} (see swarmlab/core/contracts.py)")
             self._entries[name] = Entry(name, cls, config, origin)
             cs = ConfigStore.instance()
-            cs.store(group=self.group, name=name, node=config)
-            cs.store(group=self.group, name=f"base_{name}", node=config)
+            # a list-valued group (reporter) keeps each chosen option under its own name
+            package = f"{self.group}.{name}" if self.group in LIST_GROUPS else None
+            cs.store(group=self.group, name=name, node=config, package=package)
+            cs.store(group=self.group, name=f"base_{name}", node=config, package=package)
             cls.registry_name = name
             cls.Config = config
             return cls
@@ -98,7 +100,10 @@ class Registry:
         """The typed dataclass instance of one group's config (runs its validation). The group of a
         composed config resolves against the whole config it belongs to (`typed_groups`); a
         mapping on its own resolves against itself alone."""
-        if isinstance(cfg, DictConfig):
+        if isinstance(cfg, DictConfig) and self.group in LIST_GROUPS:  # one option of a list-valued group
+            key = str(cfg.get("name"))
+            obj = typed_groups(OmegaConf.create({self.group: {key: cfg}}), [self.group])[self.group][key]
+        elif isinstance(cfg, DictConfig):
             parent = cfg._get_parent()
             if not (isinstance(parent, DictConfig) and cfg._key() == self.group):
                 parent = OmegaConf.create({self.group: cfg})
@@ -147,6 +152,7 @@ class Registry:
 
 
 GROUPS = tuple(contracts.CONTRACTS)
+LIST_GROUPS = ("reporter",)  # groups of which a config picks any number of options
 REGISTRIES: dict[str, Registry] = {g: Registry(g) for g in GROUPS}
 
 
@@ -183,7 +189,8 @@ def typed_groups(cfg: DictConfig, groups: Iterable[str] | None = None) -> dict[s
     ConfigError naming the field."""
     load_components()
     names = [g for g in (GROUPS if groups is None else groups) if g in cfg]
-    entries: dict[str, Entry] = {}
+    # (group, key): the node cfg[group] of a group, cfg[group][key] of a list-valued group's option
+    entries: dict[tuple[str, str | None], Entry] = {}
     for g in names:
         try:
             node = cfg[g]
@@ -191,25 +198,45 @@ def typed_groups(cfg: DictConfig, groups: Iterable[str] | None = None) -> dict[s
                 continue
             if not isinstance(node, DictConfig):
                 raise ConfigError(f"{g}: expected a config mapping, got {type(node).__name__}")
-            entries[g] = REGISTRIES[g].entry(str(node.get("name")))
+            options = [(k, node[k]) for k in node] if g in LIST_GROUPS else [(None, node)]
+            for k, option in options:
+                if not isinstance(option, DictConfig):
+                    raise ConfigError(f"{g}.{k}: expected a {g} option, got {type(option).__name__}")
+                entries[(g, k)] = REGISTRIES[g].entry(str(option.get("name")))
         except OmegaConfBaseException as exc:
             raise ConfigError(one_line(exc, g)) from None
+
+    def at(root, g, k):
+        return root[g] if k is None else root[g][k]
+
+    def where(g, k):
+        return g if k is None else f"{g}.{k}"
+
     root = cfg
-    untyped = [g for g, e in entries.items() if OmegaConf.get_type(cfg[g]) is not e.config]
+    untyped = [(g, k) for (g, k), e in entries.items() if OmegaConf.get_type(at(cfg, g, k)) is not e.config]
     if untyped:
         root = copy.deepcopy(cfg)
         with read_write(root), open_dict(root):
-            for g in untyped:
+            for g, k in untyped:
                 try:
-                    root[g] = OmegaConf.merge(OmegaConf.structured(entries[g].config), root[g])
+                    typed = OmegaConf.merge(OmegaConf.structured(entries[(g, k)].config), at(root, g, k))
+                    if k is None:
+                        root[g] = typed
+                    else:
+                        with open_dict(root[g]):
+                            root[g][k] = typed
                 except OmegaConfBaseException as exc:
-                    raise ConfigError(one_line(exc, g)) from None
-    out = {}
-    for g in entries:
+                    raise ConfigError(one_line(exc, where(g, k))) from None
+    out: dict[str, Any] = {g: {} for g in names if g in LIST_GROUPS and cfg[g] is not None}
+    for g, k in entries:
         try:
-            out[g] = OmegaConf.to_object(root[g])
+            obj = OmegaConf.to_object(at(root, g, k))
         except OmegaConfBaseException as exc:
-            raise ConfigError(one_line(exc, g)) from None
+            raise ConfigError(one_line(exc, where(g, k))) from None
+        if k is None:
+            out[g] = obj
+        else:
+            out[g][str(k)] = obj
     return out
 
 
@@ -244,4 +271,4 @@ decoders = REGISTRIES["decoder"]
 fitnesses = REGISTRIES["fitness"]
 optimizers = REGISTRIES["optimizer"]
 evaluators = REGISTRIES["evaluator"]
-loggers = REGISTRIES["logger"]
+reporters = REGISTRIES["reporter"]

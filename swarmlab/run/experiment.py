@@ -1,14 +1,16 @@
 """The experiment, top to bottom:
 
 config -> components (through the registries) -> compiled episode -> fitness ->
-optimiser (ask / tell) -> history, checkpoints, logger -> summary.
+optimiser (ask / tell) -> reporters -> summary.
 
-Outputs in the run directory (Hydra's output directory under outputs/):
+The loop is ask -> evaluate -> tell -> report; every side effect is a reporter
+(`swarmlab.components.reporters`: history, progress, checkpoint, test, figures, animation,
+mlflow, and plugins'). Outputs in the run directory (Hydra's output directory under outputs/):
   .hydra/config.yaml   resolved config (written by Hydra)
   history.jsonl        one line per epoch: best / mean / min / max, every fitness (on the epoch's
                        spawns; with racing also raced / raced_best), times
   best_genome.json     the best controller found so far
-  checkpoint.pkl       optimiser + generator state, for resume (atomic)
+  checkpoint.pkl       the run's state, for resume (`swarmlab.run.checkpoints`)
   summary.json         written last, only when the run ends normally
 
 What running again in a used directory means (finished: refused; interrupted: resumed;
@@ -19,9 +21,7 @@ marked KILLED and one line names the checkpoint's epoch and the command that res
 from __future__ import annotations
 
 import contextlib
-import json
 import os
-import pickle
 import shutil
 import signal
 import sys
@@ -34,13 +34,13 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.core import registry
-from swarmlab.run import rundir
-from swarmlab.tools.animate import animate_run
 from swarmlab.core.assembly import build_episode, check_compatible, component_configs
 from swarmlab.core.errors import ConfigError
-from swarmlab.core.files import LineLog, atomic_write_bytes, atomic_write_json
-from swarmlab.run.heldout import score_run
+from swarmlab.core.files import atomic_write_json
+from swarmlab.run import checkpoints, rundir
+from swarmlab.run.reporting import ReporterSet
 from swarmlab.run.spawns import ScoreCache, max_epoch_episodes, score_epoch
+
 
 def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
     return {
@@ -114,9 +114,9 @@ class Experiment:
             self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
             output_dir=self.run_dir, template=self.episode.controller,
         )
-        # last: its store opens in a thread, which must not import alongside the optimiser's
-        # guarded import (swarmlab.components.optimizers.cmaes.import_cma)
-        self.logger = registry.loggers.build(self.configs["logger"]) if "logger" in self.configs else None
+        # last: the MLflow reporter opens its store in a thread, which must not import alongside
+        # the optimiser's guarded import (swarmlab.components.optimizers.cmaes.import_cma)
+        self.reporters = ReporterSet(self.configs.get("reporter") or {})
         self.history_path = self.run_dir / rundir.HISTORY
         self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
         self.epoch = 0
@@ -124,29 +124,37 @@ class Experiment:
         self.checkpoint_epoch = 0
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
-        self.run_id = None
         self.interrupts = Interrupts()
 
     def config_dict(self) -> dict:
         return OmegaConf.to_container(self.cfg, resolve=True)
 
-    # -- checkpoints ---------------------------------------------------------------
-    def save_checkpoint(self) -> None:
-        state = {
+    # -- what reporters see ----------------------------------------------------------
+    def publish(self, metrics: dict, step: int = 0) -> None:
+        """Numbers for every reporter (`on_metrics`), e.g. the test scores for the tracker."""
+        self.reporters.metrics(self, metrics, step)
+
+    def artifacts(self) -> list[Path]:
+        """The run's files: its config and summary, then every reporter's."""
+        own = [self.run_dir / ".hydra" / "config.yaml", self.run_dir / ".hydra" / "overrides.yaml",
+               self.run_dir / rundir.SUMMARY]
+        return [*own, *self.reporters.artifacts(self)]
+
+    # -- the run's state (written by the checkpoint reporter) --------------------------
+    def state(self) -> dict:
+        return {
             "epoch": self.epoch,
             "episodes": self.episodes,
             "optimizer": self.optimizer.state(),
             "score_cache": self.score_cache.state() if self.score_cache is not None else None,
             "wall_seconds": self.wall_seconds(),
-            "run_id": self.run_id,
+            "reporters": self.reporters.state(),
             "config": self.config_dict(),
         }
-        atomic_write_bytes(self.checkpoint_path, pickle.dumps(state), sync=True)
-        self.checkpoint_epoch = self.epoch
 
     def restore(self, path: Path, state: dict | None = None) -> None:
         path = rundir.checkpoint_path(path)
-        state = rundir.read_checkpoint(path) if state is None else state
+        state = checkpoints.load(path) if state is None else state
         rundir.check_same_config(state.get("config"), self.config_dict(), path)
         try:
             self.optimizer.restore(state["optimizer"])
@@ -157,122 +165,82 @@ class Experiment:
         if self.score_cache is not None:
             self.score_cache.restore(state.get("score_cache"))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
-        self.run_id = state.get("run_id")
+        reporters = state.get("reporters")
+        if reporters is None and state.get("run_id"):  # a checkpoint from before reporters
+            reporters = {"mlflow": {"run_id": state["run_id"]}}
+        self.reporters.restore(reporters)
         # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too
         rundir.repair_history(self.history_path, self.epoch)
 
     def wall_seconds(self) -> float:
         return self.elapsed_before + time.perf_counter() - self.started
 
-    # -- the loop ----------------------------------------------------------------------
+    # -- the loop: ask -> evaluate -> tell -> report -------------------------------------
     def run(self) -> dict:
-        from tqdm import tqdm
-
         cfg = self.cfg
         self.interrupts.install()
         status = "FAILED"
-        bar = None
         try:
-            if self.logger is not None:
-                self.run_id = self.logger.start(self.cfg, self.run_dir, self.configs, run_id=self.run_id)
+            self.reporters.start(self)
             stop_reason = None
-            bar = tqdm(total=int(cfg.epochs), initial=self.epoch, disable=not cfg.progress, unit="epoch",
-                       dynamic_ncols=True, desc=self.configs["controller"].name)
-            with LineLog(self.history_path) as history:
-                while self.epoch < int(cfg.epochs):
-                    with self.interrupts.compute():
-                        t0 = time.perf_counter()
-                        genomes = self.optimizer.ask()
-                        budget = int(cfg.get("max_episodes", 0))
-                        if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
-                            stop_reason = "max_episodes"
-                            break
-                        t1 = time.perf_counter()
-                        if self.score_cache is not None:
-                            self.score_cache.next_epoch()
-                        scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
-                        t2 = time.perf_counter()
-                        self.optimizer.tell(genomes, scored.fitness)
-                        self.episodes += scored.episodes
-                        t3 = time.perf_counter()
-                    self.epoch += 1
-                    best_genome, best_fitness = self.optimizer.best
-                    extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
-                    if self.score_cache is not None:
-                        extra["cached"] = self.score_cache.hits  # candidates scored again without simulating
-                    if len(scored.raced):
-                        # the optimiser ranked by the racing means (unraced shifted below them); the
-                        # history keeps every candidate's plain score on the epoch's spawns
-                        extra.update(raced=len(scored.raced), raced_best=float(scored.fitness[scored.raced].max()))
-                    times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
-                             "wall_seconds": self.wall_seconds()}
-                    record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)
-                    history.write(json.dumps(record))
-                    if self.logger is not None:
-                        self.logger.log_epoch(self.epoch, record)
-                    bar.set_postfix(best=f"{best_fitness:.4f}", refresh=False)
-                    bar.update(1)
-                    stop_reason = self.optimizer.stop()
-                    every = int(cfg.checkpoint_every)
-                    if every and self.epoch % every == 0:
-                        history.sync()
-                        self.write_best()
-                        self.save_checkpoint()
-                    self.interrupts.check()
-                    if stop_reason:
+            while self.epoch < int(cfg.epochs):
+                with self.interrupts.compute():
+                    t0 = time.perf_counter()
+                    genomes = self.optimizer.ask()
+                    budget = int(cfg.get("max_episodes", 0))
+                    if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
+                        stop_reason = "max_episodes"
                         break
-                history.sync()
-            bar.close()
-            if stop_reason is None:
-                stop_reason = "epochs"
-            self.write_best()
-            self.save_checkpoint()
-            heldout = score_run(self)  # eval_seeds held-out spawns (swarmlab.run.heldout)
-            summary = self.write_summary(stop_reason, heldout)
-            if cfg.get("figures", True):  # after the summary: a convenience, outside the run's time
-                self.write_figures()
-            if cfg.get("animate", False):
-                animate_run(self)  # the best controller to animation.mp4 (swarmlab.tools.animate)
+                    t1 = time.perf_counter()
+                    if self.score_cache is not None:
+                        self.score_cache.next_epoch()
+                    scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
+                    t2 = time.perf_counter()
+                    self.optimizer.tell(genomes, scored.fitness)
+                    self.episodes += scored.episodes
+                    t3 = time.perf_counter()
+                self.epoch += 1
+                _, best_fitness = self.optimizer.best
+                extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
+                if self.score_cache is not None:
+                    extra["cached"] = self.score_cache.hits  # candidates scored again without simulating
+                if len(scored.raced):
+                    # the optimiser ranked by the racing means (unraced shifted below them); the
+                    # history keeps every candidate's plain score on the epoch's spawns
+                    extra.update(raced=len(scored.raced), raced_best=float(scored.fitness[scored.raced].max()))
+                times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
+                         "wall_seconds": self.wall_seconds()}
+                record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)
+                stop_reason = self.optimizer.stop()
+                self.reporters.epoch(self, record)  # history, progress, checkpoint (every checkpoint_every), ...
+                self.interrupts.check()
+                if stop_reason:
+                    break
+            summary = self.summary(stop_reason or "epochs")
+            self.reporters.finish(self, summary)  # the last checkpoint, the test scores, ...
+            summary["wall_seconds"] = round(self.wall_seconds(), 3)
+            atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
             status = "FINISHED"
             return summary
         except KeyboardInterrupt:
             status = "KILLED"
             raise
         except OSError as exc:  # a full disk, a vanished directory: one line, the checkpoint stays usable
+            status = "FAILED"
             where = exc.filename or self.run_dir
             raise ConfigError(f"{where}: cannot write ({exc.strerror or exc}); the run stopped at epoch {self.epoch}, "
                               f"its checkpoint holds epoch {self.checkpoint_epoch}; free space, then resume with: "
                               f"{rundir.resume_command(self.run_dir)}") from None
         finally:
-            if bar is not None:
-                bar.close()
             try:
                 self.evaluator.close()
-                if self.logger is not None:
-                    self.logger.finish(status, self.run_dir)
+                self.reporters.close(self, status)  # figures and animation of a finished run; the tracker last
             finally:
                 self.interrupts.restore()
 
-    def write_best(self) -> None:
-        genome, _ = self.optimizer.best
-        controller = self.episode.controller
-        atomic_write_json(self.run_dir / "best_genome.json", controller.genome_to_json(genome))
-        controller.save_extra(genome, self.run_dir)
-
-    def write_figures(self) -> None:
-        import warnings
-
-        from swarmlab.tools.plots import write_figures
-
-        try:
-            genome, _ = self.optimizer.best
-            write_figures(self.run_dir, self.episode, genome, self.configs["world"].spawn_seeds[0])
-        except Exception as exc:  # figures are a convenience: never lose a finished run over them
-            warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
-
-    def write_summary(self, stop_reason: str, heldout: dict | None = None) -> dict:
+    def summary(self, stop_reason: str) -> dict:
         genome, fitness = self.optimizer.best
-        summary = {
+        return {
             "best_fitness": float(fitness),
             "best_genome": self.episode.controller.genome_to_json(genome),
             "epochs": self.epoch,
@@ -281,13 +249,9 @@ class Experiment:
             "wall_seconds": round(self.wall_seconds(), 3),
             "seed": int(self.cfg.seed),
             "spawn_seeds": list(self.configs["world"].spawn_seeds),
-            "components": {g: getattr(c, "name", None) for g, c in self.configs.items()},
+            "components": {g: getattr(c, "name", None) for g, c in self.configs.items() if g != "reporter"},
+            "reporters": list(self.reporters.names),
         }
-        if heldout is not None:
-            summary["heldout"] = heldout
-        atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
-        return summary
-
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     """Run (or continue) the experiment of `cfg` in `run_dir`, by the rules of `swarmlab.run.rundir`.
@@ -309,8 +273,8 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
     with rundir.DirLock(run_dir):
         s = rundir.check_reusable(run_dir, key)  # finished: refused; interrupted: the checkpoint must read
         if resume and s != "interrupted":
-            rundir.read_checkpoint(ckpt)  # names the missing checkpoint
-        state = rundir.read_checkpoint(ckpt) if s == "interrupted" else None
+            checkpoints.load(ckpt)  # names the missing checkpoint
+        state = checkpoints.load(ckpt) if s == "interrupted" else None
         if state is not None:  # compare the settings before anything is built or written
             rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
         if s == "abandoned":

@@ -1,7 +1,7 @@
 """Held-out scoring: a controller over spawn seeds it was not trained on.
 
-At the end of a run (`eval_seeds`, default 100; 0 turns it off) the best controller is
-scored on the `eval_seeds` spawn seeds that follow the largest training seed
+At the end of a run (`eval_seeds`, default 100; 0 turns it off) the `test` reporter
+(`swarmlab.components.reporters`) scores the best controller on the `eval_seeds` spawn seeds that follow the largest training seed
 (training `world.spawn_seeds=[0]` gives 1 .. 100, as `swarmlab.tools.evaluate` does). The scores
 go to `heldout_<n>.json` in the run directory, into `summary.json` (`heldout`), and to
 MLflow as the metrics `heldout_mean`, `heldout_std`, `heldout_median`, `heldout_min`,
@@ -10,7 +10,6 @@ MLflow as the metrics `heldout_mean`, `heldout_std`, `heldout_median`, `heldout_
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -51,22 +50,3 @@ def brief(report: dict) -> dict:
     """What summary.json keeps of a held-out report: the seeds' range and the statistics."""
     seeds = report["seeds"]
     return {"seeds": len(seeds), "first_seed": seeds[0] if seeds else None, **{k: report[k] for k in STATS}}
-
-
-def score_run(exp) -> dict | None:
-    """End of a run: score the best controller over `eval_seeds` held-out spawns, write
-    heldout_<n>.json, log it to the run's tracker; returns the summary's `heldout` entry."""
-    from swarmlab.core.files import atomic_write_json
-    from swarmlab.run.tracking import log_artifact, log_metrics
-
-    n = int(exp.cfg.get("eval_seeds", 0) or 0)
-    if n <= 0:
-        return None
-    genome, _ = exp.optimizer.best
-    seeds = heldout_seeds(exp.configs["world"].spawn_seeds, n)
-    report = score(exp.episode, genome, seeds, exp.evaluator)
-    path = Path(exp.run_dir) / f"heldout_{n}.json"
-    atomic_write_json(path, report)
-    log_metrics(exp.logger, {f"heldout_{k}": report[k] for k in STATS})
-    log_artifact(exp.logger, path)
-    return brief(report)

@@ -11,11 +11,13 @@ do not change what a run computes (where it runs, what it prints, where it logs)
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
+from typing import Any
 
 # overrides whose key starts with one of these leave the result unchanged
 NEUTRAL = ("seed", "experiment", "hydra", "progress", "figures", "verbose", "animate", "eval_seeds", "resume",
-           "checkpoint_every", "logger", "evaluator", "tags")
+           "checkpoint_every", "reporter", "evaluator", "tags")
 
 
 def result_overrides(overrides) -> list[str]:
@@ -29,12 +31,39 @@ def result_overrides(overrides) -> list[str]:
     return sorted(out)
 
 
-def overrides_hash(overrides) -> str:
-    """Six hex digits of the result-changing overrides ('' when there are none)."""
-    kept = result_overrides(overrides)
+def overrides_hash(overrides, plugins: dict | None = None) -> str:
+    """Six hex digits of the result-changing overrides and the source digests of the plugin
+    modules the run uses ('' when there are neither: built-in runs keep their names)."""
+    kept = result_overrides(overrides) + [f"plugin:{m}={d}" for m, d in sorted((plugins or {}).items())]
     if not kept:
         return ""
     return hashlib.sha1("\n".join(kept).encode()).hexdigest()[:6]
+
+
+def plugin_digests(cfg) -> dict[str, str]:
+    """module -> 12 hex digits of its source, for every plugin module that registered a component
+    this config uses: a plugin whose code changed gives another run name and hash."""
+    import sys
+
+    from swarmlab.core import registry
+
+    out = {}
+    for group, reg in registry.REGISTRIES.items():
+        node = cfg.get(group) if hasattr(cfg, "get") else None
+        if node is None:
+            continue
+        names = [str(v.get("name")) for v in node.values()] if group == "reporter" else [str(node.get("name"))]
+        for name in names:
+            try:
+                origin = reg.entry(name).origin
+            except Exception:  # unknown names are refused elsewhere, in one line
+                continue
+            if origin == "swarmlab" or origin.startswith("swarmlab."):
+                continue
+            path = getattr(sys.modules.get(origin), "__file__", None)
+            if path and Path(path).is_file():
+                out[origin] = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
+    return out
 
 
 def run_overrides(run_dir) -> list[str]:
@@ -57,7 +86,7 @@ def run_name(cfg, overrides=()) -> str:
     parts = [str(experiment)] if experiment else []
     parts.append(f"{cfg.controller.name}-{cfg.optimizer.name}")
     parts.append(f"s{cfg.seed}")
-    h = overrides_hash(overrides)
+    h = overrides_hash(overrides, plugin_digests(cfg))
     if h:
         parts.append(h)
     return "/".join(parts)
@@ -67,3 +96,13 @@ def pipeline_name(cfg, overrides=()) -> str:
     """What a seed sweep varies over: the run's name without the seed, e.g. `paper_snn/snn-eons/3f9a1c`."""
     parts = run_name(cfg, overrides).split("/")
     return "/".join(p for p in parts if p != f"s{cfg.seed}")
+
+
+def flatten(d: Any, prefix: str = "") -> dict[str, str]:
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(flatten(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = json.dumps(d) if isinstance(d, (list, tuple)) else str(d)
+    return out

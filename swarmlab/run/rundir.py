@@ -17,46 +17,30 @@ refused in one line.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
-import pickle
 import shlex
 import time
 from pathlib import Path
 from typing import Any
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.run import checkpoints
 
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = checkpoints.NAME
 HISTORY = "history.jsonl"
 SUMMARY = "summary.json"
 LOCK = ".swarmlab.lock"
 OUTPUTS = (HISTORY, "best_genome.json", "best_network.json", "figures", "outcmaes", "checkpoint.pkl")
 # config keys that may change between the start of a run and its resume
 RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
-                  "logger", "evaluator"}
+                  "reporter", "evaluator"}
 
 
 def checkpoint_path(resume: Any) -> Path:
     path = Path(str(resume))
     return path / CHECKPOINT if path.is_dir() else path
-
-
-def read_checkpoint(path: Path) -> dict:
-    """The checkpoint's state; a one-line ConfigError when it is missing or unreadable (never touched)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"resume: checkpoint file {path} not found")
-    try:
-        state = pickle.loads(path.read_bytes())
-        if not isinstance(state, dict) or "optimizer" not in state:
-            raise ValueError("not a checkpoint")
-        epoch = int(state["epoch"])
-        if epoch < 0:
-            raise ValueError("negative epoch")
-    except Exception as exc:
-        raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
-    return state
 
 
 def state(run_dir: Path) -> str:
@@ -77,7 +61,7 @@ def check_reusable(run_dir: Path, key: str = "hydra.run.dir") -> str:
         raise ConfigError(f"{key}: {run_dir} holds a finished run (summary.json); pick a new directory "
                           f"(or delete this one to run it again)")
     if s == "interrupted":
-        read_checkpoint(Path(run_dir) / CHECKPOINT)
+        checkpoints.load(Path(run_dir) / CHECKPOINT)
     return s
 
 
@@ -118,7 +102,7 @@ def repair_history(path: Path, epochs: int) -> None:
 
 def comparable(cfg: dict) -> dict[str, str]:
     """The flattened config a resume must match (keys that may change are left out)."""
-    from swarmlab.run.tracking import flatten
+    from swarmlab.run.naming import flatten
 
     return {k: v for k, v in flatten({k: v for k, v in cfg.items() if k not in RESUMABLE_KEYS}).items()}
 
@@ -153,6 +137,11 @@ class DirLock:
 
     def __exit__(self, *exc) -> None:
         self.lock.release()
+        if (self.path.parent / SUMMARY).exists():
+            # a finished run is never run again (refused whoever holds the lock), so its lock
+            # file can go: nothing is left in a finished run but its results
+            with contextlib.suppress(OSError):
+                self.path.unlink()
 
 
 def resume_command(run_dir: Path) -> str:

@@ -4,7 +4,8 @@
 (MLflow's store creation, alembic, matplotlib's font cache, dask / distributed, numba)
 stay out of the terminal, in the sweep's parent process and in every job, so a run
 prints only swarmlab's progress bar and result line. Warnings and errors still show;
-Hydra's own log file in the run directory keeps everything.
+Hydra's log file in the run directory (swarmlab.log, made when something is logged) keeps
+the INFO lines of loggers left at INFO.
 
 `SweepSummary`: at the end of a sweep, one line per job (run name, best fitness, held-out
 mean, epochs, wall time) read from the jobs' summary.json files.

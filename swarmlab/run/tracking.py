@@ -1,8 +1,8 @@
-"""MLflow tracking (`logger=mlflow`, the default).
+"""MLflow tracking: the `mlflow` reporter's store, run and sweeps (on by default; `~reporter.mlflow` turns it off).
 
 The store defaults to an embedded SQLite file, `sqlite:///outputs/mlflow.db`, with
 artifacts under `outputs/mlartifacts` (the experiment is created with that artifact
-location, else MLflow drops them into ./mlruns). `logger.tracking_uri` or
+location, else MLflow drops them into ./mlruns). `reporter.mlflow.tracking_uri` or
 $MLFLOW_TRACKING_URI override it.
 
 Everything goes through an explicit `MlflowClient` and run id, never the fluent API's
@@ -24,6 +24,7 @@ import contextlib
 import json
 import os
 import random
+import re
 import subprocess
 import threading
 import time
@@ -34,17 +35,16 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from swarmlab.core.contracts import Logger
 from swarmlab.core.errors import ConfigError
-from swarmlab.run.naming import overrides_hash, run_name, run_overrides
-from swarmlab.core.registry import GROUPS, loggers
+from swarmlab.core.registry import GROUPS
+from swarmlab.run.naming import flatten, overrides_hash, plugin_digests, run_name, run_overrides
 
 DEFAULT_URI = "sqlite:///outputs/mlflow.db"
 DEFAULT_ARTIFACTS = "outputs/mlartifacts"
 PARENT_ENV = "SWARMLAB_MLFLOW_PARENT"
-COMPONENT_TAGS = tuple(g for g in GROUPS if g != "logger")
-ARTIFACTS = (".hydra/config.yaml", ".hydra/overrides.yaml", "history.jsonl", "best_genome.json", "best_network.json",
-             "summary.json")
+COMPONENT_TAGS = tuple(g for g in GROUPS if g != "reporter")
+SQLITE_HEADER = b"SQLite format 3\x00"
+STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
 
 
 @dataclass
@@ -65,8 +65,8 @@ class MlflowConfig:
         for key in ("timeout_seconds", "lock_seconds"):
             v = getattr(self, key)
             check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0,
-                  f"logger.{key}", "a positive finite number of seconds", v)
-        check(bool(self.experiment_name and self.experiment_name.strip()), "logger.experiment_name",
+                  f"reporter.mlflow.{key}", "a positive finite number of seconds", v)
+        check(bool(self.experiment_name and self.experiment_name.strip()), "reporter.mlflow.experiment_name",
               "a non-empty name", self.experiment_name)
 
 
@@ -101,7 +101,7 @@ def store_lock(uri: str, seconds: float = 300.0):
     try:
         lock.acquire(timeout=seconds)
     except Timeout:
-        raise ConfigError(f"logger.tracking_uri: the MLflow store {db} stayed locked for {seconds:g} s "
+        raise ConfigError(f"reporter.mlflow.tracking_uri: the MLflow store {db} stayed locked for {seconds:g} s "
                           f"(lock file {db}.lock)") from None
     try:
         yield
@@ -130,8 +130,7 @@ def retry(fn, *args, seconds: float = 300.0, **kwargs):
 
 def check_store_dir(cfg: MlflowConfig) -> None:
     """A SQLite store's directory can be created and written, and the store passes the quick
-    checks of `swarmlab.run.validate.check_store`; raises ConfigError in one line."""
-    from swarmlab.run.validate import check_store
+    checks of `check_store`; raises ConfigError in one line."""
 
     db = _sqlite_path(resolve_uri(cfg))
     if db is not None:
@@ -139,10 +138,66 @@ def check_store_dir(cfg: MlflowConfig) -> None:
         try:
             parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise ConfigError(f"logger.tracking_uri: cannot create the store directory {parent} ({exc.strerror})") from None
+            raise ConfigError(f"reporter.mlflow.tracking_uri: cannot create the store directory {parent} ({exc.strerror})") from None
         if not os.access(parent, os.W_OK) or (db.exists() and not os.access(db, os.W_OK)):
-            raise ConfigError(f"logger.tracking_uri: the MLflow store {db} is not writable")
+            raise ConfigError(f"reporter.mlflow.tracking_uri: the MLflow store {db} is not writable")
     check_store(cfg)  # a bad URI or file fails in one line, at once
+
+
+def check_store(cfg: MlflowConfig) -> None:
+    """Quick checks of the tracking store an MLflow config names (no MLflow import, no network)."""
+    from swarmlab.core.files import check_creatable
+
+    uri = resolve_uri(cfg)
+    field = "reporter.mlflow.tracking_uri" if cfg.tracking_uri else "$MLFLOW_TRACKING_URI" \
+        if os.environ.get("MLFLOW_TRACKING_URI") else "reporter.mlflow.tracking_uri"
+    m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*):", uri)
+    scheme = m.group(1).lower() if m else ""
+    base = scheme.split("+", 1)[0]
+    if base not in STORE_SCHEMES:
+        raise ConfigError(f"{field}: {uri!r} is not an MLflow store URI; expected sqlite:///PATH, http(s)://HOST "
+                          f"or a database URI ({', '.join(STORE_SCHEMES)})")
+    if base == "sqlite":
+        db = _sqlite_path(uri)
+        if db is None or not str(db):
+            raise ConfigError(f"{field}: {uri!r}: expected sqlite:///PATH/mlflow.db (three slashes, then a path)")
+        if db.is_dir():
+            raise ConfigError(f"{field}: the MLflow store {db} is a directory, expected a SQLite file")
+        if db.exists():
+            try:
+                with open(db, "rb") as f:
+                    head = f.read(16)
+            except OSError as exc:
+                raise ConfigError(f"{field}: the MLflow store {db} cannot be read ({exc.strerror})") from None
+            if head and head != SQLITE_HEADER:
+                raise ConfigError(f"{field}: the MLflow store {db} is not a SQLite database")
+            if not os.access(db, os.W_OK):
+                raise ConfigError(f"{field}: the MLflow store {db} is not writable")
+        parent = db.parent if str(db.parent) else Path(".")
+        check_creatable(field, parent, "the store directory")
+        if (parent / (db.name + ".lock")).is_dir():
+            raise ConfigError(f"{field}: the store's lock file {db}.lock is a directory")
+    if base in ("http", "https"):
+        from urllib.parse import urlparse
+
+        url = urlparse(uri)
+        if not url.hostname:
+            raise ConfigError(f"{field}: {uri!r}: expected http(s)://HOST[:PORT]")
+        import socket
+
+        try:  # a server that does not accept connections fails now, in seconds, not at the first write
+            port = url.port or (443 if base == "https" else 80)
+            socket.create_connection((url.hostname, port), timeout=min(float(cfg.timeout_seconds), 10.0)).close()
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f"{field}: the MLflow server {uri} does not answer ({getattr(exc, 'strerror', None) or exc})") from None
+    art = _artifact_location(cfg, uri)
+    if art and art.startswith("file:"):
+        from urllib.parse import unquote, urlparse
+
+        check_creatable("reporter.mlflow.artifact_location", Path(unquote(urlparse(art).path)), "the artifact location")
+
+
+# ------------------------------------------------------------------------------------- resume, run dir
 
 
 def client_for(cfg: MlflowConfig):
@@ -161,7 +216,7 @@ def client_for(cfg: MlflowConfig):
         raise
     except Exception as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"logger.tracking_uri: MLflow store {uri} is not reachable ({first[:200]})") from None
+        raise ConfigError(f"reporter.mlflow.tracking_uri: MLflow store {uri} is not reachable ({first[:200]})") from None
     return client
 
 
@@ -187,18 +242,9 @@ def git_commit() -> str | None:
         return None
 
 
-def flatten(d: Any, prefix: str = "") -> dict[str, str]:
-    out = {}
-    if isinstance(d, dict):
-        for k, v in d.items():
-            out.update(flatten(v, f"{prefix}{k}."))
-    else:
-        out[prefix[:-1]] = json.dumps(d) if isinstance(d, (list, tuple)) else str(d)
-    return out
+class Tracker:
+    """One run in an MLflow store, through an explicit client and run id (the `mlflow` reporter's)."""
 
-
-@loggers.register("mlflow", MlflowConfig)
-class MlflowLogger(Logger):
     def __init__(self, cfg: MlflowConfig, **_):
         self.cfg = cfg
         self.run_id: str | None = None
@@ -251,7 +297,9 @@ class MlflowLogger(Logger):
         if commit:
             tags["mlflow.source.git.commit"] = commit
         name = self.cfg.run_name or run_name(cfg, run_overrides(run_dir))
-        tags["overrides_hash"] = overrides_hash(run_overrides(run_dir)) or "none"
+        plugins = plugin_digests(cfg)
+        tags.update({f"plugin.{m}": d for m, d in plugins.items()})  # the source each plugin had
+        tags["overrides_hash"] = overrides_hash(run_overrides(run_dir), plugins) or "none"
         tags[MLFLOW_RUN_NAME] = name
         parent = os.environ.get(PARENT_ENV)
         if parent:
@@ -295,41 +343,32 @@ class MlflowLogger(Logger):
         self._retry(self.client.log_batch, self.run_id, metrics=metrics)
         self.last_step = epoch
 
-    def finish(self, status: str, run_dir: Path) -> None:
+    def log_metrics(self, values: dict, step: int = 0) -> None:
+        """Numbers outside the epoch records (the test scores), in one batch."""
+        from mlflow.entities import Metric
+
+        if self.run_id is None or not values:
+            return
+        ts = int(time.time() * 1000)
+        self._retry(self.client.log_batch, self.run_id,
+                    metrics=[Metric(k, float(v), ts, step) for k, v in values.items()])
+
+    def finish(self, status: str, run_dir: Path, artifacts=()) -> None:
+        """Archive the run's files (`artifacts`: paths, kept at their place under run_dir), then set the status."""
         if self.run_id is None:
             return
         run_dir = Path(run_dir)
         try:
-            for rel in ARTIFACTS:
-                p = run_dir / rel
+            for p in dict.fromkeys(Path(a) for a in artifacts):
                 if p.is_file():
+                    try:
+                        parent = str(p.absolute().parent.relative_to(run_dir.absolute()))
+                    except ValueError:
+                        parent = "."
                     self._retry(self.client.log_artifact, self.run_id, str(p),
-                                artifact_path=str(Path(rel).parent) if "/" in rel else None)
-            figures = run_dir / "figures"
-            if figures.is_dir():
-                self._retry(self.client.log_artifacts, self.run_id, str(figures), artifact_path="figures")
+                                artifact_path=None if parent == "." else parent)
         finally:  # the status is what matters most: set it even when an artifact could not be copied
             self._retry(self.client.set_terminated, self.run_id, status=status)
-
-
-def log_metrics(logger, values: dict, step: int = 0) -> None:
-    """Log numbers to a logger's MLflow run in one batch (nothing for other loggers)."""
-    client, run_id = getattr(logger, "client", None), getattr(logger, "run_id", None)
-    if client is None or run_id is None or not values:
-        return
-    import time
-
-    from mlflow.entities import Metric
-
-    ts = int(time.time() * 1000)
-    client.log_batch(run_id, metrics=[Metric(k, float(v), ts, step) for k, v in values.items()])
-
-
-def log_artifact(logger, path: Path, artifact_path: str | None = None) -> None:
-    """Attach a file to a logger's MLflow run (nothing for other loggers)."""
-    client, run_id = getattr(logger, "client", None), getattr(logger, "run_id", None)
-    if client is not None and run_id is not None and Path(path).is_file():
-        client.log_artifact(run_id, str(path), artifact_path=artifact_path)
 
 
 def log_figure(client, run_id: str, figure, artifact_file: str) -> None:
@@ -345,9 +384,10 @@ class SweepCallback(Callback):
         self.parent_id: str | None = None
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        if config.get("logger") is None or config.logger.get("name") != "mlflow":
+        node = (config.get("reporter") or {}).get("mlflow")
+        if node is None:
             return
-        cfg = MlflowConfig(**{k: v for k, v in OmegaConf.to_container(config.logger, resolve=False).items()})
+        cfg = MlflowConfig(**{k: v for k, v in OmegaConf.to_container(node, resolve=True).items()})
         self.client = client_for(cfg)
         exp_id = experiment_id(self.client, cfg)
         overrides = " ".join(config.hydra.overrides.task) if "hydra" in config else ""

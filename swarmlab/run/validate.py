@@ -28,14 +28,13 @@ from typing import Any
 from omegaconf import DictConfig
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.core.files import check_creatable
 
 # what a sane single epoch may take on this machine before it is refused (it would look like a hang)
 MAX_EPOCH_SECONDS = 24 * 3600.0
 # rough cost of the compiled episode: seconds per agent pair per tick (the controller adds its own: `cost`)
 PAIR_TICK_SECONDS = 1.5e-8
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
-SQLITE_HEADER = b"SQLite format 3\x00"
-STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
 
 
 def one_line(exc: BaseException) -> str:
@@ -63,19 +62,29 @@ def check_keys(cfg: DictConfig) -> None:
             raise ConfigError(f"{key}: unknown key; the top level has {', '.join(sorted(top - {'hydra'}))}")
     for group in registry.GROUPS:
         node = cfg.get(group)
+        if group in registry.LIST_GROUPS:  # name -> option, each checked as a group of its own
+            for key, option in (node or {}).items():
+                _check_option_keys(registry, f"{group}.{key}", group, option)
+            continue
         if node is None:
             if group in REQUIRED_GROUPS:
                 raise ConfigError(f"{group}: a run needs a {group}; pick one with {group}=NAME "
                                   f"(available: {', '.join(registry.REGISTRIES[group].names())})")
             continue
-        if not isinstance(node, DictConfig):
-            raise ConfigError(f"{group}: expected a {group} option (group={group}_name), got {node!r}")
-        name = node.get("name")
-        entry = registry.REGISTRIES[group].entry(str(name))
-        fields = {f.name for f in dataclasses.fields(entry.config)}
-        for key in node.keys():
-            if key not in fields:
-                raise ConfigError(f"{group}.{key}: unknown key; {group}={name} has {', '.join(sorted(fields))}")
+        _check_option_keys(registry, group, group, node)
+
+
+def _check_option_keys(registry, where: str, group: str, node) -> None:
+    import dataclasses
+
+    if not isinstance(node, DictConfig):
+        raise ConfigError(f"{where}: expected a {group} option (group={group}_name), got {node!r}")
+    name = node.get("name")
+    entry = registry.REGISTRIES[group].entry(str(name))
+    fields = {f.name for f in dataclasses.fields(entry.config)}
+    for key in node.keys():
+        if key not in fields:
+            raise ConfigError(f"{where}.{key}: unknown key; {group}={name} has {', '.join(sorted(fields))}")
 
 
 # -------------------------------------------------------------------------------------------- values
@@ -217,87 +226,16 @@ def check_resources(configs: dict[str, Any]) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- store
-def _first_existing(path: Path) -> Path:
-    p = path
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
-def check_creatable(field: str, directory: Path, what: str) -> None:
-    """`directory` exists as a writable directory, or could be made (no file in the way, writable parent)."""
-    directory = Path(directory).absolute()
-    base = _first_existing(directory)
-    if not base.is_dir():
-        raise ConfigError(f"{field}: {what} {directory} lies under {base}, which is a file, not a directory")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise ConfigError(f"{field}: cannot create {what} {directory} ({base} is not writable)")
-
-
-def check_store(logger: Any) -> None:
-    """Quick checks of the tracking store named by a logger config (no MLflow import, no network)."""
-    from swarmlab.run.tracking import _artifact_location, _sqlite_path, resolve_uri
-
-    uri = resolve_uri(logger)
-    field = "logger.tracking_uri" if logger.tracking_uri else "$MLFLOW_TRACKING_URI" \
-        if os.environ.get("MLFLOW_TRACKING_URI") else "logger.tracking_uri"
-    m = re.match(r"^([A-Za-z][A-Za-z0-9+.-]*):", uri)
-    scheme = m.group(1).lower() if m else ""
-    base = scheme.split("+", 1)[0]
-    if base not in STORE_SCHEMES:
-        raise ConfigError(f"{field}: {uri!r} is not an MLflow store URI; expected sqlite:///PATH, http(s)://HOST "
-                          f"or a database URI ({', '.join(STORE_SCHEMES)})")
-    if base == "sqlite":
-        db = _sqlite_path(uri)
-        if db is None or not str(db):
-            raise ConfigError(f"{field}: {uri!r}: expected sqlite:///PATH/mlflow.db (three slashes, then a path)")
-        if db.is_dir():
-            raise ConfigError(f"{field}: the MLflow store {db} is a directory, expected a SQLite file")
-        if db.exists():
-            try:
-                with open(db, "rb") as f:
-                    head = f.read(16)
-            except OSError as exc:
-                raise ConfigError(f"{field}: the MLflow store {db} cannot be read ({exc.strerror})") from None
-            if head and head != SQLITE_HEADER:
-                raise ConfigError(f"{field}: the MLflow store {db} is not a SQLite database")
-            if not os.access(db, os.W_OK):
-                raise ConfigError(f"{field}: the MLflow store {db} is not writable")
-        parent = db.parent if str(db.parent) else Path(".")
-        check_creatable(field, parent, "the store directory")
-        if (parent / (db.name + ".lock")).is_dir():
-            raise ConfigError(f"{field}: the store's lock file {db}.lock is a directory")
-    if base in ("http", "https"):
-        from urllib.parse import urlparse
-
-        url = urlparse(uri)
-        if not url.hostname:
-            raise ConfigError(f"{field}: {uri!r}: expected http(s)://HOST[:PORT]")
-        import socket
-
-        try:  # a server that does not accept connections fails now, in seconds, not at the first write
-            port = url.port or (443 if base == "https" else 80)
-            socket.create_connection((url.hostname, port), timeout=min(float(logger.timeout_seconds), 10.0)).close()
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"{field}: the MLflow server {uri} does not answer ({getattr(exc, 'strerror', None) or exc})") from None
-    art = _artifact_location(logger, uri)
-    if art and art.startswith("file:"):
-        from urllib.parse import unquote, urlparse
-
-        check_creatable("logger.artifact_location", Path(unquote(urlparse(art).path)), "the artifact location")
-
-
-# ------------------------------------------------------------------------------------- resume, run dir
 def check_resume(cfg: DictConfig) -> None:
     resume = cfg.get("resume")
     if resume is None:
         return
-    from swarmlab.run import rundir
+    from swarmlab.run import checkpoints, rundir
 
     ckpt = rundir.checkpoint_path(resume)
     if ckpt.parent.is_dir():
         rundir.check_reusable(ckpt.parent, "resume")  # a finished run is not continued
-    rundir.read_checkpoint(ckpt)
+    checkpoints.load(ckpt)
 
 
 def check_run_dir(cfg: DictConfig) -> None:
@@ -321,6 +259,7 @@ def check_run_dir(cfg: DictConfig) -> None:
 def preflight(cfg: DictConfig) -> dict[str, Any]:
     """Every check a composed config must pass before Hydra makes a directory; one-line ConfigError.
     Returns the typed group configs it checked (`assembly.component_configs`, built once)."""
+    from swarmlab.core import registry
     from swarmlab.core.registry import load_components
 
     if not isinstance(cfg, DictConfig):
@@ -331,9 +270,10 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
     configs = component_configs(cfg)
     check_consistency(configs)
     check_resources(configs)
-    logger = configs.get("logger")
-    if logger is not None and getattr(logger, "name", None) == "mlflow":
-        check_store(logger)
+    for reporter in (configs.get("reporter") or {}).values():  # each reporter's own quick checks (a store)
+        check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)
+        if check is not None:
+            check(reporter)
     check_resume(cfg)
     check_run_dir(cfg)
     return configs

@@ -613,25 +613,6 @@ def render(rec: Recording, out: Path, agent: int = 0, every: int = 1, fps: int =
             "seconds": round(time.perf_counter() - t0, 2)}
 
 
-def animate_run(exp) -> Path | None:
-    """End of a run (`animate=true`): the best controller on the first training spawn to
-    animation.mp4 in the run directory, logged to the run's tracker."""
-    import warnings
-
-    from swarmlab.run.tracking import log_artifact
-
-    try:
-        genome, _ = exp.optimizer.best
-        spawn = exp.configs["world"].spawn_seeds[0]
-        path = Path(exp.run_dir) / "animation.mp4"
-        render(record(exp.episode, genome, spawn), path)
-        log_artifact(exp.logger, path)
-        return path
-    except Exception as exc:  # a convenience, like the figures: never lose a finished run over it
-        warnings.warn(f"animation not written: {type(exc).__name__}: {exc}", stacklevel=1)
-        return None
-
-
 # -- command line -------------------------------------------------------------------------------
 # spawn defaults to the first training spawn; every and width to 1 and 1280 (MP4) or 2 and 640 (GIF)
 KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0)), cli.Key("agent", cli.integer(0), 0),

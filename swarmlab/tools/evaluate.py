@@ -155,11 +155,10 @@ def _store_candidates(uri: str, run_dir: Path) -> list[str]:
 
 def tracked_run(run_dir: Path):
     """(client, run id) of the MLflow run that produced a run directory, or None."""
-    import pickle
-
     from omegaconf import OmegaConf
 
     from swarmlab.core.assembly import run_config
+    from swarmlab.run import checkpoints
     from swarmlab.run.tracking import MlflowConfig, resolve_uri
 
     run_dir = Path(run_dir)
@@ -167,13 +166,15 @@ def tracked_run(run_dir: Path):
     if not is_run_dir(run_dir) or not checkpoint.is_file():
         return None
     try:
-        run_id = pickle.loads(checkpoint.read_bytes()).get("run_id")  # written by this run itself
+        state = checkpoints.load(checkpoint)  # written by this run itself
+        run_id = (state.get("reporters") or {}).get("mlflow", {}).get("run_id") or state.get("run_id")
         cfg = run_config(run_dir)
     except Exception:
         return None
-    if not run_id or cfg.get("logger") is None or cfg.logger.get("name") != "mlflow":
+    node = (cfg.get("reporter") or {}).get("mlflow") or cfg.get("logger")  # logger: runs from before reporters
+    if not run_id or node is None or node.get("name") != "mlflow":
         return None
-    logger_cfg = MlflowConfig(**OmegaConf.to_container(cfg.logger, resolve=True))
+    logger_cfg = MlflowConfig(**OmegaConf.to_container(node, resolve=True))
     from mlflow.tracking import MlflowClient
 
     for uri in _store_candidates(resolve_uri(logger_cfg), run_dir):

@@ -1,12 +1,12 @@
-"""Test plugins (optimizer, evaluator, logger): a fixed-genome optimiser, an evaluator that
-records its batch sizes, a logger that writes its events to a file."""
+"""Test plugins (optimizer, evaluator, reporter): a fixed-genome optimiser, an evaluator that
+records its batch sizes, a reporter that writes its events to a file."""
 import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarmlab.core.contracts import Evaluator, Logger, Optimizer
-from swarmlab.core.registry import evaluators, loggers, optimizers
+from swarmlab.core.contracts import Evaluator, Optimizer, Reporter
+from swarmlab.core.registry import evaluators, optimizers, reporters
 
 
 @dataclass
@@ -67,18 +67,20 @@ class EventsConfig:
     path: str = "events.jsonl"
 
 
-@loggers.register("events", EventsConfig)
-class Events(Logger):
+@reporters.register("events", EventsConfig)
+class Events(Reporter):
     def _write(self, **record):
         with open(self.cfg.path, "a") as f:
             f.write(json.dumps(record) + "\n")
 
-    def start(self, cfg, run_dir, configs, run_id=None):
-        self._write(event="start", seed=int(cfg.seed))
-        return "events-run"
+    def on_start(self, run):
+        self._write(event="start", seed=int(run.cfg.seed))
 
-    def log_epoch(self, epoch, record):
-        self._write(event="epoch", epoch=epoch, best=record["best"])
+    def on_epoch(self, run, record):
+        self._write(event="epoch", epoch=run.epoch, best=record["best"])
 
-    def finish(self, status, run_dir):
-        self._write(event="finish", status=status)
+    def on_finish(self, run, summary):
+        self._write(event="finish", epochs=summary["epochs"])
+
+    def on_close(self, run, status):
+        self._write(event="close", status=status)
