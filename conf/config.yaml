@@ -42,8 +42,23 @@ hydra:
     app_name: swarmlab
     header: |-
       swarmlab: evolve local rules that make a robot swarm show an emergent behaviour.
-      Pick a component with group=option (base_* entries are the schemas YAML options extend),
-      override any value with key=value, sweep with -m key=a,b,c.
+      Pick a component with group=option, override any value with key=value, sweep with
+      -m key=a,b,c; reporter is a list (+reporter=NAME adds one, ~reporter.NAME drops one).
+    # Hydra's own template, with the groups' options as swarmlab lists them (the base_* schemas
+    # that YAML options extend left out; swarmlab.run.terminal.groups_help)
+    template: |-
+      ${hydra.help.header}
+      == Configuration groups ==
+      Compose your configuration from those groups (group=option)
+
+      ${swarmlab_groups:}
+
+      == Config ==
+      Override anything in the config (foo.bar=value)
+
+      $CONFIG
+
+      ${hydra.help.footer}
   job_logging:
     handlers:
       file:  # swarmlab.log in the run directory, made only when something is logged

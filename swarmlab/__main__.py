@@ -242,9 +242,13 @@ def _task(cfg) -> float:
         summary = experiment.run(cfg, run_dir)
     except ConfigError as exc:
         fail(str(exc))
+    from swarmlab.core import registry
+
+    reason = summary["stop_reason"]
+    meaning = registry.optimizers.entry(summary["components"]["optimizer"]).cls.explain_stop(reason)
     print(
         f"best {summary['components']['fitness']} {summary['best_fitness']:.4f} after {summary['epochs']} epochs "
-        f"({summary['stop_reason']}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
+        f"({meaning or reason}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
     )
     return float(summary["best_fitness"])  # what a Hydra sweeper (Optuna) optimises
 
@@ -262,6 +266,9 @@ def main(argv: list[str] | None = None) -> None:
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))
+    from swarmlab.run.terminal import register_resolvers
+
+    register_resolvers()  # the --help template's list of groups
     sys.argv = [sys.argv[0], *argv]
     hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
 

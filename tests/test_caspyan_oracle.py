@@ -1,6 +1,6 @@
 """Differential test against caspyan, an independent pure-Python Caspian (the paper's first author's).
 
-caspyan differs from Caspian in three known ways (shared/reference/caspian.md): no int16 clamp, a
+caspyan differs from Caspian in three known ways (docs/snn.md): no int16 clamp, a
 float leak applied every cycle instead of the lookup table, and (harmlessly) saturating long leak
 shifts.  So:
 

@@ -1,6 +1,6 @@
 # @package _global_
 # The paper's SNN pipeline (Caspian network per robot, one-hot encoder, rate decoder, P = 100,
-# training spawn 0) with a more robust EONS (README "Beyond the paper"):
+# training spawn 0) with a more robust EONS (docs/beyond-the-paper.md):
 # - racing: each epoch the 10 best networks on spawn 0, if they score at least 0.95 there, are
 #   also scored on 9 fixed pool spawns (1000..1999, apart from the held-out 1..100) and ranked by
 #   their mean over all 10; the rest rank below them, so an elite (and the run's result) never

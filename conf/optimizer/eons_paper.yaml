@@ -35,7 +35,7 @@ self_loops: true
 randomize_template: true
 distinct_parents: false
 count_io_in_penalty: true
-# beyond the paper, all off (see README "Beyond the paper")
+# beyond the paper, all off (see docs/beyond-the-paper.md)
 restart_patience: 0
 restart_min_delta: 0.0
 restart_keep: 0

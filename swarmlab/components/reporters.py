@@ -84,10 +84,10 @@ class Progress(Reporter):
     def on_start(self, run) -> None:
         from tqdm import tqdm
 
-        shown = bool(run.cfg.get("progress", True))
+        shown = run.settings.progress
         if shown and not run.episode.kernel_cached():
             print("swarmlab: compiling the episode kernel (first run only) ...", file=sys.stderr, flush=True)
-        self.bar = tqdm(total=int(run.cfg.epochs), initial=run.epoch, disable=not shown, unit="epoch",
+        self.bar = tqdm(total=run.settings.epochs, initial=run.epoch, disable=not shown, unit="epoch",
                         dynamic_ncols=True, desc=run.configs["controller"].name)
 
     def on_epoch(self, run, record: dict) -> None:
@@ -134,7 +134,7 @@ class Checkpoint(Reporter):
         run.checkpoint_epoch = run.epoch
 
     def on_epoch(self, run, record: dict) -> None:
-        every = int(run.cfg.checkpoint_every)
+        every = run.settings.checkpoint_every
         if every and run.epoch % every == 0:
             self.save(run)
 
@@ -165,7 +165,7 @@ class Heldout(Reporter):
         from swarmlab.core.files import atomic_write_json
         from swarmlab.run import heldout
 
-        n = int(run.cfg.get("eval_seeds", 0) or 0)
+        n = run.settings.eval_seeds
         if n <= 0:
             return
         genome, _ = run.optimizer.best
@@ -197,7 +197,7 @@ class Figures(Reporter):
         self.made: list[Path] = []
 
     def on_close(self, run, status: str) -> None:
-        if status != "FINISHED" or not run.cfg.get("figures", True):
+        if status != "FINISHED" or not run.settings.figures:
             return
         from swarmlab.tools.plots import write_figures
 
@@ -227,7 +227,7 @@ class Animation(Reporter):
         self.path: Path | None = None
 
     def on_close(self, run, status: str) -> None:
-        if status != "FINISHED" or not run.cfg.get("animate", False):
+        if status != "FINISHED" or not run.settings.animate:
             return
         from swarmlab.tools.animate import record, render
 

@@ -1,6 +1,6 @@
 """The world: agent bodies, spawning and collisions.
 
-Choices where the paper is silent (see docs in README "Simulator semantics"):
+Choices where the paper is silent (see docs/semantics.md):
 - Spawn: positions uniform in the W x W square centred on the origin, headings
   uniform in [0, 2 pi); an agent overlapping an earlier one (distance <= 2r) is
   redrawn, so the result depends only on the spawn seed.

@@ -285,6 +285,11 @@ class Optimizer(Component):
         """A reason to stop early, or None."""
         return None
 
+    @classmethod
+    def explain_stop(cls, reason: str) -> str:
+        """A stop reason of `stop()` in plain words, for the result line ('' when it says itself)."""
+        return ""
+
     @property
     def best(self) -> tuple[Any, float]:
         """(genome, fitness) of the best genome so far."""
@@ -322,7 +327,8 @@ class Reporter(Component):
     `+reporter=NAME` adds one, `~reporter.NAME` drops one, `reporter=[a,b]` picks exactly these.
 
     Every hook gets `run`, the experiment (`swarmlab.run.experiment.Experiment`): `cfg` (the
-    composed config), `configs` (every group's typed config), `run_dir`, `episode`, `evaluator`,
+    composed config), `settings` (the typed run config, `SwarmlabConfig`), `configs` (every
+    group's typed config), `run_dir`, `episode`, `evaluator`,
     `optimizer` (`optimizer.best`), `epoch`, `episodes`, `wall_seconds()`, `reporters` (the set),
     `publish(metrics, step)` (hands numbers to every reporter's `on_metrics`) and `artifacts()`
     (the run's files: its own and every reporter's `artifacts`).

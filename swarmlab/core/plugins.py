@@ -7,7 +7,7 @@ is put on sys.path and on $PYTHONPATH, so its modules import by plain name in ev
 process, workers and cluster jobs included (compiled episode kernels import them too).
 A plugin directory may hold a `conf/` tree of YAML options (`conf/<group>/<option>.yaml`,
 `conf/experiment/<preset>.yaml`); Hydra finds it through swarmlab's search-path plugin
-(`hydra_plugins/swarmlab_searchpath.py`), so those options work exactly like built-ins.
+(`SwarmlabSearchPath`, below), so those options work exactly like built-ins.
 
 A plugin that fails to import, registers a taken name, breaks its group's contract or
 ships an unreadable YAML is refused in one line naming it and the problem.

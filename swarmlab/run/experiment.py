@@ -34,7 +34,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.core import registry
-from swarmlab.core.assembly import build_episode, check_compatible, component_configs
+from swarmlab.core.assembly import build_episode, check_compatible, typed_config
 from swarmlab.core.errors import ConfigError
 from swarmlab.core.files import atomic_write_json
 from swarmlab.run import checkpoints, rundir
@@ -105,13 +105,14 @@ class Experiment:
     def __init__(self, cfg: DictConfig, run_dir: Path):
         self.cfg = cfg
         self.run_dir = Path(run_dir)
-        self.configs = component_configs(cfg)  # validation happens here, before any compute
+        self.settings = typed_config(cfg)  # the one typed run config; validation happens here, before any compute
+        self.configs = {g: getattr(self.settings, g) for g in registry.GROUPS if getattr(self.settings, g) is not None}
         check_compatible(self.configs)
         self.episode = build_episode(self.configs)
         self.evaluator = registry.evaluators.build(self.configs["evaluator"])
-        self.score_cache = ScoreCache(self.episode.controller) if cfg.get("cache_scores", True) else None
+        self.score_cache = ScoreCache(self.episode.controller) if self.settings.cache_scores else None
         self.optimizer = registry.optimizers.build(
-            self.configs["optimizer"], controller=self.episode.controller, seed=int(cfg.seed),
+            self.configs["optimizer"], controller=self.episode.controller, seed=self.settings.seed,
             output_dir=self.run_dir, template=self.episode.controller,
         )
         # last: the MLflow reporter opens its store in a thread, which must not import alongside
@@ -183,11 +184,11 @@ class Experiment:
         try:
             self.reporters.start(self)
             stop_reason = None
-            while self.epoch < int(cfg.epochs):
+            while self.epoch < self.settings.epochs:
                 with self.interrupts.compute():
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
-                    budget = int(cfg.get("max_episodes", 0))
+                    budget = self.settings.max_episodes
                     if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
                         stop_reason = "max_episodes"
                         break
@@ -247,7 +248,7 @@ class Experiment:
             "episodes": self.episodes,
             "stop_reason": stop_reason,
             "wall_seconds": round(self.wall_seconds(), 3),
-            "seed": int(self.cfg.seed),
+            "seed": self.settings.seed,
             "spawn_seeds": list(self.configs["world"].spawn_seeds),
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items() if g != "reporter"},
             "reporters": list(self.reporters.names),

@@ -32,7 +32,8 @@ CHECKPOINT = checkpoints.NAME
 HISTORY = "history.jsonl"
 SUMMARY = "summary.json"
 LOCK = ".swarmlab.lock"
-OUTPUTS = (HISTORY, "best_genome.json", "best_network.json", "figures", "outcmaes", "checkpoint.pkl")
+# what a run directory holds that is not the run's output: Hydra's files, the lock, runs set aside
+NOT_OUTPUTS = (".hydra", LOCK, "abandoned", "swarmlab.log")
 # config keys that may change between the start of a run and its resume
 RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
                   "reporter", "evaluator"}
@@ -49,7 +50,7 @@ def state(run_dir: Path) -> str:
         return "finished"
     if (run_dir / CHECKPOINT).exists():
         return "interrupted"
-    if any((run_dir / name).exists() for name in (HISTORY, "best_genome.json", "best_network.json")):
+    if any((run_dir / name).exists() for name in (HISTORY, "best_genome.json")):  # written by every run
         return "abandoned"
     return "new"
 
@@ -68,7 +69,8 @@ def check_reusable(run_dir: Path, key: str = "hydra.run.dir") -> str:
 def set_aside(run_dir: Path) -> Path | None:
     """Move an abandoned run's outputs to abandoned/<time>/, so the new run mixes with nothing."""
     run_dir = Path(run_dir)
-    present = [run_dir / n for n in OUTPUTS if (run_dir / n).exists()]
+    # everything the dead run wrote (its reporters', controller's and optimiser's files alike)
+    present = sorted(p for p in run_dir.iterdir() if p.name not in NOT_OUTPUTS)
     if not present:
         return None
     dest = run_dir / "abandoned" / time.strftime("%Y%m%d-%H%M%S")

@@ -25,6 +25,27 @@ NOISY = ("mlflow", "alembic", "matplotlib", "distributed", "dask", "numba", "url
          "asyncio", "tornado", "bokeh", "sqlalchemy")
 
 
+def groups_help() -> str:
+    """`group: option, ...` for every config group of the running app, as `--help` shows them: the
+    `base_*` schemas that YAML options extend are left out (resolver `swarmlab_groups`)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    loader = GlobalHydra.instance().config_loader()
+    lines = []
+    for group in sorted(loader.list_groups("")):
+        if group == "hydra":
+            continue
+        options = [o for o in loader.get_group_options(group) if not o.startswith("base_")]
+        lines.append(f"{group}: {', '.join(options)}")
+    return "\n".join(lines)
+
+
+def register_resolvers() -> None:
+    from omegaconf import OmegaConf
+
+    OmegaConf.register_new_resolver("swarmlab_groups", groups_help, replace=True)
+
+
 def quiet(verbose: bool) -> None:
     """Keep third-party INFO lines off the terminal (verbose: leave logging as configured)."""
     if verbose:

@@ -1,6 +1,6 @@
 """Exact Caspian processor kernels (numba), for a batch of networks and many agents.
 
-Semantics follow the Caspian C++ simulator cycle by cycle (see ``shared/reference/caspian.md``):
+Semantics follow the Caspian C++ simulator cycle by cycle (see ``docs/snn.md``):
 fire phase, then input phase, then synapse phase; lazy lump leak through a 16-entry lookup table;
 int16 clamp when a charge is refreshed; a neuron fires at most once a cycle.
 

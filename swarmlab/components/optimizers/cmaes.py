@@ -18,6 +18,18 @@ from swarmlab.core.errors import check, check_finite
 from swarmlab.core.registry import optimizers
 
 
+# pycma's stop conditions in plain words (cma.CMAOptions() has them all)
+STOP_MEANINGS = {
+    "tolfunhist": "the best fitness of the recent epochs stopped changing",
+    "tolfun": "the recent best and the whole population stopped changing",
+    "tolflatfitness": "every candidate of the population scored the same",
+    "tolstagnation": "the median fitness stopped improving",
+    "tolx": "every step size fell below its tolerance",
+    "tolconditioncov": "the search distribution became ill-conditioned",
+    "maxiter": "pycma's own iteration limit",
+    "maxfevals": "pycma's own evaluation limit",
+}
+
 @dataclass
 class CMAESConfig:
     name: str = "cmaes"
@@ -106,6 +118,10 @@ class CMAES(Optimizer):
     def stop(self) -> str | None:
         reasons = self.es.stop()
         return ",".join(sorted(reasons)) if reasons else None
+
+    @classmethod
+    def explain_stop(cls, reason: str) -> str:
+        return "; ".join(f"{r}: {STOP_MEANINGS[r]}" for r in reason.split(",") if r in STOP_MEANINGS)
 
     @property
     def best(self) -> tuple[np.ndarray, float]:
