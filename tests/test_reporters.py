@@ -138,3 +138,62 @@ def test_built_in_reporters_are_sorted_by_order():
     configs.pop("mlflow")  # its store would open
     rs = ReporterSet(configs)
     assert rs.names == ["history", "test", "figures", "checkpoint"]
+
+
+FIT = '''
+    from dataclasses import dataclass
+
+    import numpy as np
+    from numba import njit
+
+    from swarmlab.core.contracts import Fitness
+    from swarmlab.core.registry import fitnesses
+
+
+    @dataclass
+    class SpreadConfig:
+        name: str = "spread"
+
+
+    @fitnesses.register("spread", SpreadConfig)
+    class Spread(Fitness):
+        kernel_module = __name__
+        n_features = 1
+
+        def reduce(self, series):
+            return series[..., 0].mean(axis=-1) * SCALE
+
+
+    @njit(cache=True)
+    def tick(p, x, y, hx, hy, n, out):
+        out[0] = x[:n].std()
+
+
+    SCALE = {scale}
+'''
+NAME = ("import sys; from swarmlab.core.assembly import compose; from swarmlab.run.naming import run_name; "
+        "print(run_name(compose(sys.argv[1:]), sys.argv[1:]))")
+
+
+def test_a_plugin_whose_code_changed_gets_another_run_name(tmp_path):
+    import subprocess
+    import sys
+
+    d = tmp_path / "plug"
+    d.mkdir()
+    env = {**__import__("os").environ, "SWARMLAB_PLUGINS": str(d)}
+
+    def name(*overrides):
+        r = subprocess.run([sys.executable, "-c", NAME, *overrides], capture_output=True, text=True, env=env,
+                           cwd=tmp_path, timeout=300)
+        assert r.returncode == 0, r.stderr[-2000:]
+        return r.stdout.strip()
+
+    (d / "spread.py").write_text(textwrap.dedent(FIT.format(scale=1.0)))
+    first = name("fitness=spread", "seed=2")
+    builtin = name("seed=2")
+    (d / "spread.py").write_text(textwrap.dedent(FIT.format(scale=2.0)))
+    second = name("fitness=spread", "seed=2")
+    assert first.startswith("symbolic-cmaes/s2/") and second.startswith("symbolic-cmaes/s2/")
+    assert first != second  # the plugin's source is part of the hash
+    assert builtin == name("seed=2") == "symbolic-cmaes/s2"  # a run of built-ins only: no plugin, no hash
