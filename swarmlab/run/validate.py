@@ -21,7 +21,6 @@ to them too.
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 from typing import Any
 
