@@ -21,7 +21,10 @@ def test_every_group_option_composes(group, name):
     cfg = compose_cfg([f"{group}={name}"])
     configs = assembly.component_configs(cfg)
     assert group in configs
-    registry.REGISTRIES[group].entry(configs[group].name)
+    if group in registry.LIST_GROUPS:  # the option alone, under its own name
+        assert list(configs[group]) == [name] and configs[group][name].name == name
+    else:
+        registry.REGISTRIES[group].entry(configs[group].name)
 
 
 PRESETS = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
