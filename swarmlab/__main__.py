@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from swarmlab.core.errors import ConfigError
+from swarmlab.core.errors import ConfigError, one_line
 
 # Hydra's own flags that take no overrides to validate (help, completion, info)
 PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--shell-completion", "-sc")
@@ -23,19 +23,6 @@ MAX_JOBS_CHECKED = 10_000
 def fail(message: str, code: int = 2) -> None:
     print(f"swarmlab: error: {message}", file=sys.stderr)
     sys.exit(code)
-
-
-def one_line(exc: Exception) -> str:
-    """Hydra / OmegaConf errors span several lines; keep the message and the key it names."""
-    if exc.__cause__ is not None and "full_key" in str(exc.__cause__):
-        exc = exc.__cause__
-    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
-    if not lines:
-        return type(exc).__name__
-    for i, ln in enumerate(lines):
-        if ln.startswith("full_key:") and i > 0:
-            return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
-    return lines[0]
 
 
 def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:

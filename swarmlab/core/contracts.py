@@ -341,6 +341,12 @@ class Reporter(Component):
     required = ("on_start", "on_epoch", "on_finish", "on_close")
     order: ClassVar[int] = 50
 
+    @classmethod
+    def check(cls, cfg: Any) -> None:
+        """Quick checks of this reporter's typed config before any directory or compute exists
+        (`swarmlab.run.validate.preflight`; no network beyond a connect): a one-line ConfigError
+        naming the field. Default: none."""
+
     def on_start(self, run) -> None:
         """Before the first epoch (of this process: a resumed run starts again here)."""
 

@@ -27,3 +27,16 @@ def check_finite(field: str, value: object, expected: str, low: float | None = N
     if ok and high is not None:
         ok = value <= high
     check(ok, field, expected, value)
+
+
+def one_line(exc: BaseException) -> str:
+    """Hydra / OmegaConf errors span several lines; keep the message and the key it names."""
+    if exc.__cause__ is not None and "full_key" in str(exc.__cause__):
+        exc = exc.__cause__
+    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+    if not lines:
+        return type(exc).__name__
+    for i, ln in enumerate(lines):
+        if ln.startswith("full_key:") and i > 0:
+            return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
+    return lines[0]

@@ -26,7 +26,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from swarmlab.core.errors import ConfigError
+from swarmlab.core.errors import ConfigError, one_line
 from swarmlab.core.files import check_creatable
 
 # what a sane single epoch may take on this machine before it is refused (it would look like a hang)
@@ -34,17 +34,6 @@ MAX_EPOCH_SECONDS = 24 * 3600.0
 # rough cost of the compiled episode: seconds per agent pair per tick (the controller adds its own: `cost`)
 PAIR_TICK_SECONDS = 1.5e-8
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
-
-
-def one_line(exc: BaseException) -> str:
-    """OmegaConf / Hydra errors span several lines; keep the message and the key it names."""
-    lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
-    if not lines:
-        return type(exc).__name__
-    for i, ln in enumerate(lines):
-        if ln.startswith("full_key:") and i > 0:
-            return f"{ln.split(':', 1)[1].strip()}: {lines[i - 1]}"
-    return lines[0]
 
 
 # ---------------------------------------------------------------------------------------------- keys
@@ -270,7 +259,7 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
     check_consistency(configs)
     check_resources(configs)
     for reporter in (configs.get("reporter") or {}).values():  # each reporter's own quick checks (a store)
-        check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)
+        check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)  # optional (contract)
         if check is not None:
             check(reporter)
     check_resume(cfg)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from swarmlab.core.errors import ConfigError
+from swarmlab.core.errors import ConfigError, one_line
 
 HELP = ("-h", "--help")
 
@@ -92,13 +92,6 @@ def parse(argv: list[str], keys: tuple[Key, ...], usage: str, doc: str | None, d
                 raise ConfigError(f"{k.name}: missing; {usage}")
             own[k.name] = k.default
     return Arguments(own, plain, rest)
-
-
-def one_line(exc: BaseException) -> str:
-    """The first line of an error's message (Hydra's and OmegaConf's span several)."""
-    from swarmlab.__main__ import one_line as first_line
-
-    return first_line(exc)
 
 
 def _caught() -> tuple[type[BaseException], ...]:

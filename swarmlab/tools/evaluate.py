@@ -55,6 +55,7 @@ def compose_config(genome_path: Path, data: dict, overrides: list[str]):
     """The run's own config when the genome sits in a run directory, else the defaults
     with the controller that claims the file's format (`Controller.claims_file`: a TENNlab
     network is the SNN's); `key=value` / `group=option` overrides on top."""
+    from swarmlab.core import registry
     from swarmlab.core.assembly import compose, run_config
 
     run_dir = genome_path.parent
@@ -64,7 +65,7 @@ def compose_config(genome_path: Path, data: dict, overrides: list[str]):
         cfg = run_config(run_dir)
         for o in overrides:
             key, _, value = o.lstrip("+").partition("=")
-            if key in registry_groups() and "." not in key:
+            if key in registry.GROUPS and "." not in key:
                 # a group choice replaces the whole group config with that option's defaults
                 cfg[key] = compose([f"{key}={value}"])[key]
             else:
@@ -86,12 +87,6 @@ def claiming_controller(data: dict) -> str | None:
         if claims is not None and claims(data):
             return entry.name
     return None
-
-
-def registry_groups() -> tuple[str, ...]:
-    from swarmlab.core.registry import GROUPS
-
-    return GROUPS
 
 
 def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
@@ -196,11 +191,9 @@ def log_to_run(genome_path: Path, metrics: dict | None = None, files=()) -> str 
     client, run_id = found
     try:
         if metrics:
-            import time as _time
-
             from mlflow.entities import Metric
 
-            ts = int(_time.time() * 1000)
+            ts = int(time.time() * 1000)
             client.log_batch(run_id, metrics=[Metric(k, float(v), ts, 0) for k, v in metrics.items()])
         for f in files:
             if Path(f).is_file():
