@@ -19,7 +19,10 @@ defaults:
 
 seed: 0
 epochs: 1000
-eval_seeds: 100  # held-out spawns scored at the end of a run (0: off)
+spawns:  # the spawn sets (swarmlab/run/spawns.py); a set is a list or a range first..last
+  train: [0]  # what the optimiser's fitness is computed on, every epoch (the paper's spawn 0)
+  validation: []  # what selection reads: the run's best, patience, racing, a sweep's objective
+  test: 1..100  # the held-out score of the run's best, at the end; fixed, read by no decision
 animate: false  # render the best controller to animation.mp4 at the end
 verbose: false  # true: let third-party INFO lines through
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from omegaconf import OmegaConf
+
 from swarmlab.core.errors import ConfigError, one_line
 
 # Hydra's own flags that take no overrides to validate (help, completion, info)
@@ -21,6 +23,11 @@ MAX_JOBS_CHECKED = 10_000
 
 
 def fail(message: str, code: int = 2) -> None:
+    from swarmlab.run.spawns import MOVED
+
+    key = message.split(":", 1)[0].lstrip("+~")
+    if key in MOVED:  # a setting of an earlier version: say where it lives now
+        message += f" (now {MOVED[key]})"
     print(f"swarmlab: error: {message}", file=sys.stderr)
     sys.exit(code)
 
@@ -129,6 +136,26 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
     return jobs
 
 
+DIRECTIONS = ("maximize", "minimize")
+
+
+def check_sweeper(sweeper) -> None:
+    """A sampling sweeper's own settings (Optuna's n_trials, n_jobs, direction), before any trial runs."""
+    target = str(sweeper.get("_target_", ""))
+    if "optuna" not in target.lower():
+        return
+    for key in ("n_trials", "n_jobs"):
+        value = sweeper.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(f"hydra.sweeper.{key}: expected a positive integer, got {value!r}")
+    direction = sweeper.get("direction")
+    directions = list(direction) if OmegaConf.is_list(direction) or isinstance(direction, (list, tuple)) \
+        else [direction]
+    if not directions or any(str(d).lower() not in DIRECTIONS for d in directions):
+        raise ConfigError(f"hydra.sweeper.direction: expected maximize or minimize (or a list of them), "
+                          f"got {direction!r}")
+
+
 def validate_job(cfg) -> None:
     """Everything about one job's composed config that can be checked without compute."""
     from swarmlab.core import assembly
@@ -182,6 +209,7 @@ def precompose(argv: list[str]) -> None:
         if not multirun:
             jobs = [None]  # the one job is the config composed above: no second composition
         else:
+            check_sweeper(base.hydra.sweeper)
             basic = "BasicSweeper" in str(base.hydra.sweeper.get("_target_", ""))
             params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
             jobs = expand_jobs(parse([*params, *overrides], loader), basic)
@@ -233,11 +261,16 @@ def _task(cfg) -> float:
 
     reason = summary["stop_reason"]
     meaning = registry.optimizers.entry(summary["components"]["optimizer"]).cls.explain_stop(reason)
+    best = summary["best"]
+    scores = [f"{name} {best[name]:.4f}" for name in ("train", "validation") if best.get(name) is not None]
+    if best.get("test"):
+        scores.append(f"test {best['test']['mean']:.4f}")
     print(
-        f"best {summary['components']['fitness']} {summary['best_fitness']:.4f} after {summary['epochs']} epochs "
-        f"({meaning or reason}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
+        f"best {summary['components']['fitness']}: {', '.join(scores)} (selected on {best['selected_on']}) after "
+        f"{summary['epochs']} epochs ({meaning or reason}, {summary['wall_seconds']:.1f} s) -> {run_dir}"
     )
-    return float(summary["best_fitness"])  # what a Hydra sweeper (Optuna) optimises
+    # what a Hydra sweeper (Optuna) optimises: `objective` (never the test score)
+    return float(summary["objective"]["value"])
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -5,8 +5,8 @@
   progress    the progress bar (`progress=false` hides it) and the first-compile line
   checkpoint  best_genome.json (+ the controller's extra files) and checkpoint.pkl every
               `checkpoint_every` epochs and at the end (`swarmlab.run.checkpoints`); last of all
-  test        the best controller on the held-out spawns (`eval_seeds`): heldout_<n>.json,
-              summary.json's `heldout`, published as heldout_mean ... heldout_max
+  test        the run's best on the test spawns (`spawns.test`, once, at the end): test.json,
+              summary.json's `best.test`, published as test/mean ... test/max
   figures     figures/ at the end (`figures=false` turns it off; `swarmlab.tools.plots`)
   animation   animation.mp4 at the end when `animate=true` (`swarmlab.tools.animate`)
   mlflow      the MLflow run: params, tags, metrics per epoch, artifacts, status (last)
@@ -91,7 +91,8 @@ class Progress(Reporter):
                         dynamic_ncols=True, desc=run.configs["controller"].name)
 
     def on_epoch(self, run, record: dict) -> None:
-        self.bar.set_postfix(best=f"{record['best_so_far']:.4f}", refresh=False)
+        shown = "validation" if "validation/best_so_far" in record else "train"
+        self.bar.set_postfix({shown: f"{record[shown + '/best_so_far']:.4f}"}, refresh=False)
         self.bar.update(1)
 
     def on_finish(self, run, summary: dict) -> None:
@@ -126,7 +127,7 @@ class Checkpoint(Reporter):
         from swarmlab.run import checkpoints
 
         run.reporters.flush(run)
-        genome, _ = run.optimizer.best
+        genome = run.best_genome()
         controller = run.episode.controller
         atomic_write_json(run.run_dir / "best_genome.json", controller.genome_to_json(genome))
         self.extra = [Path(p) for p in controller.save_extra(genome, run.run_dir) or []]
@@ -146,14 +147,15 @@ class Checkpoint(Reporter):
 
 
 @dataclass
-class HeldoutConfig:
+class HeldOutConfig:
     name: str = "test"
 
 
-@reporters.register("test", HeldoutConfig)
-class Heldout(Reporter):
-    """The best controller scored on `eval_seeds` held-out spawns once the run ends (0: off):
-    heldout_<n>.json, summary.json's `heldout`, metrics heldout_mean ... heldout_max."""
+@reporters.register("test", HeldOutConfig)
+class HeldOut(Reporter):
+    """The run's best scored on the test spawns (`spawns.test`; empty: off) once the run ends:
+    test.json, summary.json's `best.test`, metrics test/mean ... test/max. Nothing in the run
+    reads the result: it is the last score the run computes."""
 
     order = 40
 
@@ -165,16 +167,14 @@ class Heldout(Reporter):
         from swarmlab.core.files import atomic_write_json
         from swarmlab.run import heldout
 
-        n = run.settings.eval_seeds
-        if n <= 0:
+        seeds = run.spawns.seeds("test")
+        if not seeds:
             return
-        genome, _ = run.optimizer.best
-        seeds = heldout.heldout_seeds(run.configs["world"].spawn_seeds, n)
-        report = heldout.score(run.episode, genome, seeds, run.evaluator)
-        self.path = Path(run.run_dir) / f"heldout_{n}.json"
+        report = heldout.score(run.episode, run.best_genome(), seeds, run.evaluator)
+        self.path = Path(run.run_dir) / heldout.TEST_FILE
         atomic_write_json(self.path, report)
-        run.publish({f"heldout_{k}": report[k] for k in heldout.STATS})
-        summary["heldout"] = heldout.brief(report)
+        run.publish({f"test/{k}": report[k] for k in heldout.STATS})
+        summary["best"]["test"] = heldout.brief(report)
 
     def artifacts(self, run) -> list[Path]:
         return [self.path] if self.path is not None else []
@@ -202,8 +202,8 @@ class Figures(Reporter):
         from swarmlab.tools.plots import write_figures
 
         try:
-            genome, _ = run.optimizer.best
-            self.made = list(write_figures(run.run_dir, run.episode, genome, run.configs["world"].spawn_seeds[0]))
+            spawn = run.spawns.seeds("train")[0]
+            self.made = list(write_figures(run.run_dir, run.episode, run.best_genome(), spawn))
         except Exception as exc:
             warnings.warn(f"figures not written: {type(exc).__name__}: {exc}", stacklevel=1)
 
@@ -232,9 +232,8 @@ class Animation(Reporter):
         from swarmlab.tools.animate import record, render
 
         try:
-            genome, _ = run.optimizer.best
             path = Path(run.run_dir) / "animation.mp4"
-            render(record(run.episode, genome, run.configs["world"].spawn_seeds[0]), path)
+            render(record(run.episode, run.best_genome(), run.spawns.seeds("train")[0]), path)
             self.path = path
         except Exception as exc:  # a convenience, like the figures: never lose a finished run over it
             warnings.warn(f"animation not written: {type(exc).__name__}: {exc}", stacklevel=1)
@@ -268,6 +267,13 @@ class Mlflow(Reporter):
 
     def on_metrics(self, run, metrics: dict, step: int) -> None:
         self.tracker.log_metrics(metrics, step)
+
+    def on_finish(self, run, summary: dict) -> None:
+        # the run's best under the name of each set, and what a sweeper was given (`objective`)
+        best, objective = summary["best"], summary["objective"]
+        self.tracker.log_metrics({f"best/{k}": best[k] for k in ("train", "validation") if best[k] is not None}
+                                 | {"objective": objective["value"]}, run.epoch)
+        self.tracker.set_tags({"objective": objective["name"], "best.selected_on": best["selected_on"]})
 
     def on_close(self, run, status: str) -> None:
         self.tracker.finish(status, run.run_dir, run.artifacts())

@@ -12,14 +12,14 @@ Choices where the paper is silent (see docs/semantics.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from swarmlab.core.borrow import NOALIAS, borrow
 from swarmlab.core.contracts import World
-from swarmlab.core.errors import ConfigError, check, check_finite, is_number
+from swarmlab.core.errors import ConfigError, check, check_finite
 from swarmlab.components.grid import GRID_MIN_AGENTS, build, cell_size, new_grid, row_slices
 from swarmlab.core.registry import worlds
 
@@ -31,7 +31,6 @@ class WorldConfig:
     arena_size: float = 1.2  # W: side of the spawn square, m
     agent_radius: float = 0.075  # RSSim flockbot body radius, m
     ticks: int = 1000  # T
-    spawn_seeds: list[int] = field(default_factory=lambda: [0])  # training spawns (fixed)
     collision_passes: int = 3
     spawn_max_tries: int = 10000
 
@@ -43,9 +42,6 @@ class WorldConfig:
         check(self.agent_radius < self.arena_size, "world.agent_radius",
               f"less than world.arena_size = {self.arena_size} m", self.agent_radius)
         check(self.ticks >= 1, "world.ticks", "a positive integer", self.ticks)
-        check(len(self.spawn_seeds) >= 1, "world.spawn_seeds", "at least one seed", list(self.spawn_seeds))
-        check(all(is_number(s) and s == int(s) and 0 <= s < 2**63 for s in self.spawn_seeds), "world.spawn_seeds",
-              "integers in [0, 2**63)", list(self.spawn_seeds))
         check(self.collision_passes >= 0, "world.collision_passes", "a non-negative integer", self.collision_passes)
         check(self.spawn_max_tries >= 1, "world.spawn_max_tries", "a positive integer", self.spawn_max_tries)
 
@@ -62,7 +58,6 @@ class PlaneWorld(World):
         self.n_agents = cfg.n_agents
         self.ticks = cfg.ticks
         self.radius = cfg.agent_radius
-        self.spawn_seeds = list(cfg.spawn_seeds)
         self.extent = cfg.arena_size
 
     def preflight(self) -> None:

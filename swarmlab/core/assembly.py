@@ -148,6 +148,27 @@ class LoadedRun:
     def fitness_name(self) -> str:
         return self.configs["fitness"].name
 
+    @property
+    def spawns(self):
+        """The run's spawn sets (`spawns.*`)."""
+        return spawns_of(self.cfg)
+
+    @property
+    def train_spawns(self) -> list[int]:
+        return self.spawns.seeds("train")
+
+
+def spawns_of(cfg: DictConfig):
+    """The checked spawn sets of a composed or saved config (`SpawnsConfig`; defaults where it has none)."""
+    from swarmlab.run.spawns import SpawnsConfig
+
+    node = cfg.get("spawns") if isinstance(cfg, DictConfig) else None
+    values = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else {}
+    try:
+        return SpawnsConfig(**values)
+    except TypeError as exc:  # a key of another version
+        raise ConfigError(f"spawns: {exc}") from None
+
 
 def run_config(run_dir: Path) -> DictConfig:
     """The resolved config a run directory was started with."""

@@ -83,11 +83,11 @@ class KernelPart(Component):
 
 class World(KernelPart):
     """Agent bodies, spawning, collisions. Context: none.
-    Must set `n_agents`, `ticks`, `radius` (body radius, m) and `spawn_seeds` (training spawns).
+    Must set `n_agents`, `ticks` and `radius` (body radius, m); which spawns a run uses is `spawns.*`'s.
     `stateful`: the kernel module also defines `init(p, n) -> state` for `collide`."""
 
     required = ("kernel_module", "spawn")
-    provides = ("n_agents", "ticks", "radius", "spawn_seeds")
+    provides = ("n_agents", "ticks", "radius")
     stateful: bool = False
     kernel_functions = ("collide",)
     extent: float = 0.0  # how far (m) from the origin agents may start; preflight adds the dynamics' reach

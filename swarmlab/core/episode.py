@@ -279,8 +279,8 @@ class Episode:
         return series, (trajectory if record else None)
 
     def run(self, genomes, spawn_seeds=None, record=False) -> EpisodeResult:
-        """Every genome on every spawn seed (default: the world's training spawns)."""
-        spawn_seeds = list(self.world.spawn_seeds if spawn_seeds is None else spawn_seeds)
+        """Every genome on every spawn seed (default: spawn 0)."""
+        spawn_seeds = [0] if spawn_seeds is None else list(spawn_seeds)  # spawn 0: the paper's training spawn
         params = self.controller.kernel_params(genomes)
         n_c, n_s = len(genomes), len(spawn_seeds)
         job_candidate = np.repeat(np.arange(n_c), n_s)

@@ -21,6 +21,7 @@ marked KILLED and one line names the checkpoint's epoch and the command that res
 from __future__ import annotations
 
 import contextlib
+import copy
 import os
 import shutil
 import signal
@@ -42,18 +43,64 @@ from swarmlab.run.reporting import ReporterSet
 from swarmlab.run.spawns import ScoreCache, max_epoch_episodes, score_epoch
 
 
-def _epoch_record(epoch: int, fitness: np.ndarray, best_so_far: float, times: dict, extra: dict) -> dict:
+def _epoch_record(epoch: int, train: np.ndarray, train_best: float, times: dict, extra: dict) -> dict:
+    """One history line: every score under the name of the set it comes from (`train/...`,
+    `validation/...`), the optimiser's numbers, episodes and times, then every candidate's
+    training score."""
     return {
         "epoch": epoch,
-        "best": float(fitness.max()),
-        "mean": float(fitness.mean()),
-        "min": float(fitness.min()),
-        "max": float(fitness.max()),
-        "best_so_far": float(best_so_far),
+        "train/best": float(train.max()),
+        "train/mean": float(train.mean()),
+        "train/min": float(train.min()),
+        "train/max": float(train.max()),
+        "train/best_so_far": float(train_best),
         **extra,
         **{k: round(v, 6) for k, v in times.items()},
-        "fitness": [float(f) for f in fitness],
+        "train/fitness": [float(f) for f in train],
     }
+
+
+class Best:
+    """The run's best, defined once (README, "The run's best"): where the run has a validation set,
+    the candidate with the highest validation score (mean over `spawns.validation`) among those
+    validated so far; else the optimiser's best, by the training fitness it was told. Ties keep
+    the earlier. Its training and validation scores travel with it; its test score is added at
+    the end by the `test` reporter."""
+
+    def __init__(self, validated: bool):
+        self.selected_on = "validation" if validated else "train"
+        self.genome: Any = None
+        self.train = float("-inf")  # its mean over the training spawns of the epoch it was scored in
+        self.validation: float | None = None
+        self.epoch = 0  # the epoch that found it
+
+    @property
+    def score(self) -> float:
+        """Its score on the set it was selected on."""
+        return self.validation if self.selected_on == "validation" else self.train
+
+    def offer(self, genome, train: float, validation: float | None, epoch: int) -> bool:
+        """Take this candidate if it beats the best on the selection set; True if it did."""
+        score = validation if self.selected_on == "validation" else train
+        if self.genome is not None and not score > self.score:
+            return False
+        self.genome, self.train, self.validation, self.epoch = copy.deepcopy(genome), float(train), (
+            None if validation is None else float(validation)), epoch
+        return True
+
+    def record(self) -> dict:
+        return {"selected_on": self.selected_on, "epoch": self.epoch, "train": self.train,
+                "validation": self.validation}
+
+    def state(self, controller) -> dict | None:
+        if self.genome is None:
+            return None
+        return {**self.record(), "genome": controller.genome_to_json(self.genome)}
+
+    def restore(self, state: dict | None, controller) -> None:
+        if state:
+            self.genome = controller.genome_from_json(state["genome"], "checkpoint best")
+            self.train, self.validation, self.epoch = float(state["train"]), state["validation"], int(state["epoch"])
 
 
 class Interrupts:
@@ -111,6 +158,8 @@ class Experiment:
         self.episode = build_episode(self.configs)
         self.evaluator = registry.evaluators.build(self.configs["evaluator"])
         self.score_cache = ScoreCache(self.episode.controller) if self.settings.cache_scores else None
+        self.spawns = self.settings.spawns
+        self.best = Best(validated=bool(self.spawns.seeds("validation")))
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=self.settings.seed,
             output_dir=self.run_dir, template=self.episode.controller,
@@ -121,7 +170,9 @@ class Experiment:
         self.history_path = self.run_dir / rundir.HISTORY
         self.checkpoint_path = self.run_dir / rundir.CHECKPOINT
         self.epoch = 0
-        self.episodes = 0  # training episodes simulated so far (candidates x spawns, racing included)
+        self.episodes = 0  # episodes simulated so far, training and validation (candidates x spawns)
+        self.validation_episodes = 0  # of them, on the validation spawns
+        self.train_best = float("-inf")  # the best mean training score of any candidate so far
         self.checkpoint_epoch = 0
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
@@ -146,6 +197,9 @@ class Experiment:
         return {
             "epoch": self.epoch,
             "episodes": self.episodes,
+            "validation_episodes": self.validation_episodes,
+            "train_best": self.train_best,
+            "best": self.best.state(self.episode.controller),
             "optimizer": self.optimizer.state(),
             "score_cache": self.score_cache.state() if self.score_cache is not None else None,
             "wall_seconds": self.wall_seconds(),
@@ -163,6 +217,9 @@ class Experiment:
             raise ConfigError(f"resume: {path} is not a readable swarmlab checkpoint ({type(exc).__name__})") from None
         self.epoch = self.checkpoint_epoch = int(state["epoch"])
         self.episodes = int(state.get("episodes", 0))
+        self.validation_episodes = int(state.get("validation_episodes", 0))
+        self.train_best = float(state.get("train_best", float("-inf")))
+        self.best.restore(state.get("best"), self.episode.controller)
         if self.score_cache is not None:
             self.score_cache.restore(state.get("score_cache"))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
@@ -172,6 +229,22 @@ class Experiment:
         self.reporters.restore(reporters)
         # history past the checkpoint belongs to epochs that will be re-run; a partial last line goes too
         rundir.repair_history(self.history_path, self.epoch)
+
+    def best_genome(self):
+        """The genome of the run's best (`Best`), what every reporter shows and the test set scores."""
+        return self.best.genome if self.best.genome is not None else self.optimizer.best[0]
+
+    def select(self, genomes, scored) -> None:
+        """Offer this epoch's candidates to the run's best: the validated ones by their validation
+        score, or (no validation set) the optimiser's best by its training fitness."""
+        train = scored.scores.mean(axis=1)
+        self.train_best = max(self.train_best, float(train.max()))
+        if self.best.selected_on == "validation":
+            for i, v in zip(scored.validated, scored.validation):
+                self.best.offer(genomes[i], train[i], v, self.epoch)
+        else:
+            genome, fitness = self.optimizer.best
+            self.best.offer(genome, fitness, None, self.epoch)
 
     def wall_seconds(self) -> float:
         return self.elapsed_before + time.perf_counter() - self.started
@@ -189,30 +262,38 @@ class Experiment:
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
                     budget = self.settings.max_episodes
-                    if budget and self.episodes + max_epoch_episodes(cfg, len(genomes)) > budget:
+                    if budget and self.episodes + max_epoch_episodes(self.spawns, len(genomes)) > budget:
                         stop_reason = "max_episodes"
                         break
                     t1 = time.perf_counter()
                     if self.score_cache is not None:
                         self.score_cache.next_epoch()
-                    scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
+                    scored = score_epoch(self.evaluator, self.episode, genomes, self.spawns, self.epoch,
+                                         self.settings.seed, self.score_cache)
                     t2 = time.perf_counter()
                     self.optimizer.tell(genomes, scored.fitness)
                     self.episodes += scored.episodes
+                    self.validation_episodes += scored.validation_episodes
                     t3 = time.perf_counter()
                 self.epoch += 1
-                _, best_fitness = self.optimizer.best
+                self.select(genomes, scored)
                 extra = {**self.optimizer.epoch_stats(), "episodes": scored.episodes}
+                if self.best.selected_on == "validation":
+                    extra["validation/scored"] = len(scored.validated)
+                    if self.best.genome is not None:
+                        extra["validation/best_so_far"] = self.best.score
+                    if len(scored.validated):
+                        extra["validation/best"] = float(scored.validation.max())
+                    extra["validation_episodes"] = scored.validation_episodes
                 if self.score_cache is not None:
                     extra["cached"] = self.score_cache.hits  # candidates scored again without simulating
-                if len(scored.raced):
-                    # the optimiser ranked by the racing means (unraced shifted below them); the
-                    # history keeps every candidate's plain score on the epoch's spawns
-                    extra.update(raced=len(scored.raced), raced_best=float(scored.fitness[scored.raced].max()))
                 times = {"sim_seconds": t2 - t1, "opt_seconds": (t1 - t0) + (t3 - t2), "epoch_seconds": t3 - t0,
                          "wall_seconds": self.wall_seconds()}
-                record = _epoch_record(self.epoch, scored.scores.mean(axis=1), best_fitness, times, extra)
+                record = _epoch_record(self.epoch, scored.scores.mean(axis=1), self.train_best, times, extra)
                 stop_reason = self.optimizer.stop()
+                patience = self.settings.patience
+                if not stop_reason and patience and self.epoch - self.best.epoch >= patience:
+                    stop_reason = "patience"
                 self.reporters.epoch(self, record)  # history, progress, checkpoint (every checkpoint_every), ...
                 self.interrupts.check()
                 if stop_reason:
@@ -240,19 +321,29 @@ class Experiment:
                 self.interrupts.restore()
 
     def summary(self, stop_reason: str) -> dict:
-        genome, fitness = self.optimizer.best
+        """summary.json: the run's best with the score of each set (the test score is the `test`
+        reporter's), the spawn sets, and the objective a sweeper reads (`objective`)."""
+        best = self.best.record()
+        name = self.settings.objective
+        if name == "auto":
+            name = self.best.selected_on
+        if name == "validation" and best["validation"] is None:
+            name = "train"  # no validation set (or nothing reached validate_min): the training score
         return {
-            "best_fitness": float(fitness),
-            "best_genome": self.episode.controller.genome_to_json(genome),
+            "best": best,
+            "best_genome": self.episode.controller.genome_to_json(self.best_genome()),
+            "objective": {"name": name, "value": best[name]},
             "epochs": self.epoch,
             "episodes": self.episodes,
+            "validation_episodes": self.validation_episodes,
             "stop_reason": stop_reason,
             "wall_seconds": round(self.wall_seconds(), 3),
             "seed": self.settings.seed,
-            "spawn_seeds": list(self.configs["world"].spawn_seeds),
+            "spawns": self.spawns.describe(),
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items() if g != "reporter"},
             "reporters": list(self.reporters.names),
         }
+
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
     """Run (or continue) the experiment of `cfg` in `run_dir`, by the rules of `swarmlab.run.rundir`.

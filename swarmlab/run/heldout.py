@@ -1,11 +1,11 @@
-"""Held-out scoring: a controller over spawn seeds it was not trained on.
+"""Test scoring: a controller over the test spawns (`spawns.test`, default 1..100).
 
-At the end of a run (`eval_seeds`, default 100; 0 turns it off) the `test` reporter
-(`swarmlab.components.reporters`) scores the best controller on the `eval_seeds` spawn seeds that follow the largest training seed
-(training `world.spawn_seeds=[0]` gives 1 .. 100, as `swarmlab.tools.evaluate` does). The scores
-go to `heldout_<n>.json` in the run directory, into `summary.json` (`heldout`), and to
-MLflow as the metrics `heldout_mean`, `heldout_std`, `heldout_median`, `heldout_min`,
-`heldout_max` with the file as an artifact.
+At the end of a run the `test` reporter (`swarmlab.components.reporters`) scores the run's
+best on the test spawns: the scores go to `test.json` in the run directory, into
+`summary.json` (`best.test`), and to MLflow as the metrics `test/mean`, `test/std`,
+`test/median`, `test/min`, `test/max` with the file as an artifact. `swarmlab.tools.evaluate`
+and `swarmlab.tools.report` score on the same set, so every test score of a run, a report
+and an evaluation is over the same spawns whatever the training spawns were.
 """
 from __future__ import annotations
 
@@ -16,10 +16,7 @@ import numpy as np
 STATS = ("mean", "std", "median", "min", "max")
 
 
-def heldout_seeds(spawn_seeds, n: int) -> list[int]:
-    """The n spawn seeds after the largest training seed."""
-    first = max(int(s) for s in spawn_seeds) + 1 if len(spawn_seeds) else 1
-    return list(range(first, first + int(n)))
+TEST_FILE = "test.json"
 
 
 def score(episode, genome, seeds, evaluator=None) -> dict:

@@ -162,7 +162,7 @@ def resume_command(run_dir: Path) -> str:
     return shlex.join(["python", "-m", "swarmlab", *overrides, f"hydra.run.dir={run_dir}"])
 
 
-HISTORY_KEYS = ("epoch", "best", "mean", "best_so_far")
+HISTORY_KEYS = ("epoch", "train/best", "train/mean", "train/best_so_far")
 
 
 def read_history(path: Path) -> list[dict]:
@@ -191,9 +191,9 @@ def read_history(path: Path) -> list[dict]:
             v = rec.get(key)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ConfigError(f"{path}: line {k}: '{key}' must be a finite number, got {v!r}")
-        fit = rec.get("fitness", [])
+        fit = rec.get("train/fitness", [])
         if not isinstance(fit, list) or not all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in fit):
-            raise ConfigError(f"{path}: line {k}: 'fitness' must be a list of numbers")
+            raise ConfigError(f"{path}: line {k}: 'train/fitness' must be a list of numbers")
         records.append(rec)
     if not records:
         raise ConfigError(f"{path}: holds no epoch records")

@@ -1,18 +1,26 @@
-"""Training spawns per epoch, and the fitness an optimiser sees.
+"""The spawn sets: which spawns a run is trained on, selected on and judged on (`spawns.*`).
 
-By default (the paper's) every epoch trains on the fixed `world.spawn_seeds`. With
-`spawns_per_epoch = k > 0` each epoch adds k spawn seeds drawn without replacement from the
-pool `spawn_pool_start .. spawn_pool_start + spawn_pool_size - 1`; the draw depends only on
-(run seed, epoch), so a resumed run sees the same spawns. The pool starts at 1000 so the
-training spawns stay apart from the held-out spawns 1..100 of `swarmlab.tools.evaluate`.
+One place for every spawn a run simulates, each set a list of spawn seeds or an inclusive
+range written `first..last`:
 
-Racing (`race_top = q`, `race_spawns = r`, both > 0): after every candidate is scored on the
-epoch's spawns, the q best are scored on r more spawns from the same pool (apart from the
-epoch's; drawn afresh each epoch, or the same every epoch with `race_fixed`), and their fitness
-becomes the mean over all their spawns; the others rank below them. With `race_min` only those
-of the q that score at least race_min on the epoch's spawns are raced. Only the candidates that
-could become elites pay for the extra spawns, so a network that mills on the training spawn
-alone loses its rank without the whole population paying r extra episodes each.
+  spawns.train       the fixed training spawns, every epoch ([0], the paper's); the fitness the
+                     optimiser is told is the candidate's mean over the epoch's training spawns
+  spawns.per_epoch   k > 0: each epoch also trains on k spawns drawn afresh, without replacement,
+                     from `spawns.train_pool` (1000..1999); the draw depends only on (run seed,
+                     epoch), so a resumed run sees the same spawns
+  spawns.validation  the selection spawns (none by default: then selection uses the training
+                     score). Each epoch the `validate_top` best candidates by training score
+                     (those of them scoring at least `validate_min`) are scored on every
+                     validation spawn; the run's best is the candidate with the highest
+                     validation score, and `patience`, a sweep's objective and racing read it
+  spawns.race        racing: the validated candidates are ranked by their mean over the
+                     training and validation spawns, the others below them, so an elite never
+                     mills on the training spawns alone
+  spawns.test        the held-out spawns (1..100): scored once, at the end, on the run's best.
+                     Fixed: it does not move with the training spawns, and nothing inside a
+                     run or a sweep reads it. Empty: no test scoring
+
+Sets that share a spawn are refused in one line naming both (the pool counts as training).
 
 Episodes are deterministic, so a candidate the kernel would see exactly as one scored in this
 epoch or the one before (an elite, an unmutated copy, a genome that rounds to the same actions)
@@ -23,44 +31,125 @@ still count every evaluation, so a run's course and results are the same with or
 from __future__ import annotations
 
 import hashlib
+import math
+import re
+from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-POOL_START, POOL_SIZE = 1000, 1000
-_EPOCH_SALT, _RACE_SALT = 0x5BA1, 0x12ACE
+from swarmlab.core.errors import ConfigError, check
+
+SETS = ("train", "train_pool", "validation", "test")
+MAX_SET = 100_000  # spawns in one set: each is one episode per scored candidate
+_EPOCH_SALT = 0x5BA1
+_RANGE = re.compile(r"^\s*(\d+)\s*\.\.\s*(\d+)\s*$")
+# keys of earlier versions, and where their meaning lives now
+MOVED = {"world.spawn_seeds": "spawns.train", "spawns_per_epoch": "spawns.per_epoch",
+         "eval_seeds": "spawns.test (a set: 1..100)", "race_top": "spawns.validate_top with spawns.race=true",
+         "race_min": "spawns.validate_min", "race_spawns": "spawns.validation (a set)",
+         "race_fixed": "spawns.validation (always fixed)"}
 
 
-def _draw(exclude: list[int], k: int, salt: int, seed: int, epoch: int, pool_start: int, pool_size: int,
-          field: str) -> list[int]:
-    pool = [s for s in range(pool_start, pool_start + pool_size) if s not in exclude]
-    if k > len(pool):
-        raise ValueError(f"{field} = {k} exceeds the {len(pool)} spawns of the pool")
+def spawn_set(value: Any, key: str) -> list[int]:
+    """The spawn seeds of a set as written in the config: a list, one seed, `first..last`, or empty."""
+    if value is None or value == "" or (isinstance(value, (list, tuple)) and not value):
+        return []
+    if isinstance(value, str):
+        m = _RANGE.match(value)
+        if not m:
+            raise ConfigError(f"{key}: expected a list of spawn seeds or a range first..last, got {value!r}")
+        first, last = int(m.group(1)), int(m.group(2))
+        check(first <= last, key, "a range first..last with first <= last", value)
+        check(last < 2**63, key, "spawn seeds in [0, 2**63)", value)
+        check(last - first + 1 <= MAX_SET, key, f"at most {MAX_SET} spawns", value)
+        return list(range(first, last + 1))
+    items = list(value) if isinstance(value, (list, tuple)) else [value]
+    ok = all(not isinstance(s, bool) and isinstance(s, (int, float)) and math.isfinite(s) and s == int(s)
+             and 0 <= s < 2**63 for s in items)
+    check(ok, key, "spawn seeds: integers in [0, 2**63), a list or a range first..last", value)
+    check(len(items) <= MAX_SET, key, f"at most {MAX_SET} spawns", f"{len(items)} spawns")
+    seeds = [int(s) for s in items]
+    check(len(set(seeds)) == len(seeds), key, "distinct spawn seeds", value)
+    return seeds
+
+
+def _brief(seeds: list[int]) -> str:
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}..{seeds[-1]}"
+    return ",".join(str(s) for s in seeds)
+
+
+@dataclass
+class SpawnsConfig:
+    """`spawns` in conf/config.yaml: the training, validation and test sets (module docstring)."""
+
+    train: Any = field(default_factory=lambda: [0])
+    per_epoch: int = 0
+    train_pool: Any = "1000..1999"
+    validation: Any = field(default_factory=list)
+    validate_top: int = 1
+    validate_min: float = 0.0
+    race: bool = False
+    test: Any = "1..100"
+
+    def __post_init__(self) -> None:
+        sets = {name: spawn_set(getattr(self, name), f"spawns.{name}") for name in SETS}
+        check(len(sets["train"]) >= 1, "spawns.train", "at least one training spawn", self.train)
+        check(isinstance(self.per_epoch, int) and self.per_epoch >= 0, "spawns.per_epoch",
+              "a non-negative integer", self.per_epoch)
+        check(isinstance(self.validate_top, int) and self.validate_top >= 1, "spawns.validate_top",
+              "a positive integer", self.validate_top)
+        check(isinstance(self.validate_min, (int, float)) and math.isfinite(self.validate_min), "spawns.validate_min",
+              "a finite number", self.validate_min)
+        free = len(set(sets["train_pool"]) - set(sets["train"]))
+        check(self.per_epoch <= free, "spawns.per_epoch",
+              f"at most the {free} spawns of spawns.train_pool outside spawns.train", self.per_epoch)
+        check(not self.race or sets["validation"], "spawns.race", "a validation set to race on (spawns.validation)",
+              self.race)
+        pairs = [("train", "validation"), ("train", "test"), ("validation", "test")]
+        if self.per_epoch:
+            pairs += [("train_pool", "validation"), ("train_pool", "test")]
+        for a, b in pairs:
+            shared = sorted(set(sets[a]) & set(sets[b]))
+            if shared:
+                more = f" and {len(shared) - 1} more" if len(shared) > 1 else ""
+                raise ConfigError(f"spawns.{a} and spawns.{b} overlap (both hold spawn {shared[0]}{more}); "
+                                  f"a spawn belongs to one set")
+        self._sets = sets
+
+    def seeds(self, name: str) -> list[int]:
+        """The spawn seeds of one set (`train`, `train_pool`, `validation`, `test`)."""
+        sets = getattr(self, "_sets", None) or {n: spawn_set(getattr(self, n), f"spawns.{n}") for n in SETS}
+        return list(sets[name])
+
+    def describe(self) -> dict:
+        """The sets as a record names them (summary.json, MLflow params)."""
+        return {"train": _brief(self.seeds("train")), "per_epoch": self.per_epoch,
+                "validation": _brief(self.seeds("validation")) if self.seeds("validation") else None,
+                "test": _brief(self.seeds("test")) if self.seeds("test") else None}
+
+
+def _draw(pool: list[int], exclude: list[int], k: int, salt: int, seed: int, epoch: int) -> list[int]:
+    excluded = set(exclude)
+    pool = [s for s in pool if s not in excluded]
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(epoch), salt])))
     return [pool[i] for i in sorted(rng.choice(len(pool), size=k, replace=False))]
 
 
-def epoch_spawns(base, epoch: int, seed: int, per_epoch: int = 0, pool_start: int = POOL_START,
-                 pool_size: int = POOL_SIZE) -> list[int]:
-    """The spawn seeds of this epoch: base (a list, or a world config with spawn_seeds) plus the draw."""
-    base = [int(s) for s in getattr(base, "spawn_seeds", base)]
-    if per_epoch <= 0:
-        return base
-    return base + _draw(base, per_epoch, _EPOCH_SALT, seed, epoch, pool_start, pool_size, "spawns_per_epoch")
+def epoch_spawns(spawns: SpawnsConfig, epoch: int, seed: int) -> list[int]:
+    """The training spawns of this epoch: `spawns.train` plus the epoch's draw from the pool."""
+    train = spawns.seeds("train")
+    if spawns.per_epoch <= 0:
+        return train
+    return train + _draw(spawns.seeds("train_pool"), train, spawns.per_epoch, _EPOCH_SALT, seed, epoch)
 
 
-def race_spawns(spawns: list[int], epoch: int, seed: int, k: int, pool_start: int = POOL_START,
-                pool_size: int = POOL_SIZE) -> list[int]:
-    """The racing spawns of this epoch: k pool spawns outside the epoch's own `spawns`."""
-    return _draw(list(spawns), k, _RACE_SALT, seed, epoch, pool_start, pool_size, "race_spawns")
-
-
-def max_epoch_episodes(cfg, n_candidates: int) -> int:
-    """The most episodes one epoch of n candidates can cost (racing may score fewer)."""
-    spawns = len(list(cfg.world.spawn_seeds)) + int(cfg.get("spawns_per_epoch", 0))
-    top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
-    return n_candidates * spawns + (min(top, n_candidates) * extra if top > 0 and extra > 0 else 0)
+def max_epoch_episodes(spawns: SpawnsConfig, n_candidates: int) -> int:
+    """The most episodes one epoch of n candidates can cost, validation included."""
+    train = len(spawns.seeds("train")) + spawns.per_epoch
+    return n_candidates * train + min(spawns.validate_top, n_candidates) * len(spawns.seeds("validation"))
 
 
 class ScoreCache:
@@ -119,34 +208,39 @@ def _evaluate(cache, evaluator, episode, genomes, spawns):
 
 class EpochScores(NamedTuple):
     fitness: np.ndarray  # [C] what the optimiser is told
-    episodes: int  # evaluated episodes this epoch (candidates x spawns, racing included; cached ones too)
-    spawns: list[int]  # the spawns every candidate was scored on
-    scores: np.ndarray  # [C, len(spawns)] the scores on them
-    raced: np.ndarray  # indices of the candidates also scored on the racing spawns
+    episodes: int  # evaluated episodes this epoch, training and validation (cached ones too)
+    spawns: list[int]  # the training spawns every candidate was scored on
+    scores: np.ndarray  # [C, len(spawns)] the training scores
+    validated: np.ndarray  # indices of the candidates also scored on the validation spawns
+    validation: np.ndarray  # [len(validated)] their mean validation scores
+    validation_episodes: int  # of `episodes`, those on validation spawns
 
 
-def score_epoch(evaluator, episode, genomes, cfg, epoch: int, cache: ScoreCache | None = None) -> EpochScores:
-    """Score one epoch's candidates as the run config asks (training spawns, then racing)."""
-    spawns = epoch_spawns(cfg.world, epoch, int(cfg.seed), int(cfg.get("spawns_per_epoch", 0)))
-    result = _evaluate(cache, evaluator, episode, genomes, spawns)
+def score_epoch(evaluator, episode, genomes, spawns: SpawnsConfig, epoch: int, seed: int,
+                cache: ScoreCache | None = None) -> EpochScores:
+    """Score one epoch's candidates on the training spawns, then the best of them on the validation set."""
+    train = epoch_spawns(spawns, epoch, seed)
+    result = _evaluate(cache, evaluator, episode, genomes, train)
     fitness = np.asarray(result.fitness, dtype=float).copy()
-    episodes = len(genomes) * len(spawns)
-    top, extra = int(cfg.get("race_top", 0)), int(cfg.get("race_spawns", 0))
-    raced = np.zeros(0, np.int64)
-    if top > 0 and extra > 0:
-        raced = np.argsort(-fitness, kind="stable")[:top]
-        # race_min: a population that does not mill yet pays nothing for racing
-        raced = raced[fitness[raced] >= float(cfg.get("race_min", 0.0))]
-    if len(raced):
-        # race_fixed: the same racing spawns every epoch (a fixed validation set, no lucky draws)
-        more = race_spawns(spawns, 0 if cfg.get("race_fixed", False) else epoch, int(cfg.seed), extra)
-        second = _evaluate(cache, evaluator, episode, [genomes[i] for i in raced], more)
-        fitness[raced] = (result.scores[raced].sum(axis=1) + second.scores.sum(axis=1)) / (len(spawns) + len(more))
-        # An unraced candidate never outranks a raced one (else an elite, or the run's best, could be a
-        # network never scored beyond the training spawns): the unraced scores shift down together,
-        # their order kept, until the best of them ties the worst raced fitness.
-        rest = np.setdiff1d(np.arange(len(genomes)), raced)
-        if len(rest):
-            fitness[rest] -= max(0.0, fitness[rest].max() - fitness[raced].min())
-        episodes += len(raced) * len(more)
-    return EpochScores(fitness, episodes, spawns, result.scores, raced)
+    episodes = len(genomes) * len(train)
+    validation = spawns.seeds("validation")
+    validated, means = np.zeros(0, np.int64), np.zeros(0)
+    if validation:
+        validated = np.argsort(-fitness, kind="stable")[:spawns.validate_top]
+        # validate_min: a population that does not mill yet pays nothing for validation
+        validated = validated[fitness[validated] >= spawns.validate_min]
+    if len(validated):
+        second = _evaluate(cache, evaluator, episode, [genomes[i] for i in validated], validation)
+        means = np.asarray(second.scores, dtype=float).mean(axis=1)
+        episodes += len(validated) * len(validation)
+        if spawns.race:
+            fitness[validated] = (result.scores[validated].sum(axis=1) + second.scores.sum(axis=1)) / (
+                len(train) + len(validation))
+            # An unraced candidate never outranks a raced one (else an elite could be a network never
+            # scored beyond the training spawns): the unraced scores shift down together, their order
+            # kept, until the best of them ties the worst raced fitness.
+            rest = np.setdiff1d(np.arange(len(genomes)), validated)
+            if len(rest):
+                fitness[rest] -= max(0.0, fitness[rest].max() - fitness[validated].min())
+    return EpochScores(fitness, episodes, train, np.asarray(result.scores, dtype=float), validated, means,
+                       len(validated) * len(validation))

@@ -84,16 +84,20 @@ def summary_table(job_dirs) -> str:
             name = d.name
         path = d / "summary.json"
         if not path.is_file():
-            rows.append((d.name.split("_", 1)[0], name, "-", "-", "-", "did not finish", "-"))
+            rows.append((d.name.split("_", 1)[0], name, "-", "-", "-", "-", "did not finish", "-"))
             continue
         s = json.loads(path.read_text())
-        held = s.get("heldout") or {}
-        rows.append((d.name.split("_", 1)[0], name, f"{s['best_fitness']:.4f}",
-                     f"{held['mean']:.4f}" if held.get("mean") is not None else "-", str(s["epochs"]),
-                     str(s["stop_reason"]), f"{s['wall_seconds']:.1f}"))
-    head = ("job", "run", "best", "held-out", "epochs", "stop", "wall s")
+        best = s.get("best") or {}
+        test = best.get("test") or {}
+        rows.append((d.name.split("_", 1)[0], name, _score(best.get("train")), _score(best.get("validation")),
+                     _score(test.get("mean")), str(s["epochs"]), str(s["stop_reason"]), f"{s['wall_seconds']:.1f}"))
+    head = ("job", "run", "train", "validation", "test", "epochs", "stop", "wall s")
     widths = [max(len(str(r[k])) for r in [head, *rows]) for k in range(len(head))]
     return "\n".join("  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head, *rows])
+
+
+def _score(value) -> str:
+    return f"{value:.4f}" if isinstance(value, (int, float)) else "-"
 
 
 class SweepSummary(Callback):

@@ -285,7 +285,7 @@ class Tracker:
             run_id = None  # the checkpoint's run is not in this store: record the rest as a new run
         if run_id:  # resume: continue the same run, from the step after the last one the store holds
             self._retry(self.client.update_run, run_id, status="RUNNING")
-            history = self._retry(self.client.get_metric_history, run_id, "best")
+            history = self._retry(self.client.get_metric_history, run_id, "train/best")
             self.last_step = max((m.step for m in history), default=0)
             self.run_id = run_id
             return run_id
@@ -341,6 +341,11 @@ class Tracker:
                    if k not in ("epoch", "fitness") and isinstance(v, (int, float)) and not isinstance(v, bool)]
         self._retry(self.client.log_batch, self.run_id, metrics=metrics)
         self.last_step = epoch
+
+    def set_tags(self, tags: dict) -> None:
+        if self.run_id is not None:
+            for k, v in tags.items():
+                self._retry(self.client.set_tag, self.run_id, k, str(v))
 
     def log_metrics(self, values: dict, step: int = 0) -> None:
         """Numbers outside the epoch records (the test scores), in one batch."""
@@ -405,6 +410,86 @@ class SweepCallback(Callback):
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         if self.parent_id is not None:
+            try:
+                log_study(self.client, self.parent_id, config)
+            except Exception as exc:  # the jobs' runs hold every number; the study is a summary of them
+                import warnings
+
+                from swarmlab.core.errors import one_line
+
+                warnings.warn(f"the sweep's study was not logged to MLflow run {self.parent_id}: {one_line(exc)}",
+                              stacklevel=1)
             retry(self.client.set_terminated, self.parent_id, status="FINISHED")
             self.parent_id = None
             os.environ.pop(PARENT_ENV, None)
+
+
+def swept_keys(config: DictConfig) -> list[str]:
+    """The parameters a sweep varies: its sweeper's search space and the command's sweeps."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    keys = [str(k) for k in (OmegaConf.select(config, "hydra.sweeper.params", default=None) or {})]
+    task = list(OmegaConf.select(config, "hydra.overrides.task", default=None) or [])
+    for o in OverridesParser.create().parse_overrides([str(t) for t in task]):
+        if o.is_sweep_override():
+            keys.append(o.get_key_element().lstrip("+~"))
+    return list(dict.fromkeys(keys))
+
+
+def study_rows(client, parent_id: str, keys: list[str]) -> list[dict]:
+    """One row per trial (child run) of a sweep: its swept values, objective and scores per set."""
+    exp_id = client.get_run(parent_id).info.experiment_id
+    children = client.search_runs([exp_id], filter_string=f"tags.mlflow.parentRunId = '{parent_id}'",
+                                  max_results=50000, order_by=["attributes.start_time ASC"])
+    rows = []
+    for r in children:
+        m, tags = r.data.metrics, r.data.tags
+        rows.append({"run_id": r.info.run_id, "run_name": tags.get("mlflow.runName", ""), "status": r.info.status,
+                     **{k: r.data.params.get(k) for k in keys},
+                     "objective": tags.get("objective"), "objective_value": m.get("objective"),
+                     "train": m.get("best/train"), "validation": m.get("best/validation"),
+                     "test_mean": m.get("test/mean")})
+    return rows
+
+
+def log_study(client, parent_id: str, config: DictConfig) -> dict:
+    """The sweep's study on its parent run: the objective's name, the direction, the best trial's
+    parameters and value (Optuna's own optimization_results.yaml where the sweeper wrote one),
+    and one row per trial with its swept values (study/trials.json, study/trials.csv)."""
+    keys = swept_keys(config)
+    rows = study_rows(client, parent_id, keys)
+    direction = OmegaConf.select(config, "hydra.sweeper.direction", default="maximize")
+    direction = str(direction[0] if isinstance(direction, (list, tuple)) or OmegaConf.is_list(direction) else direction)
+    names = sorted({r["objective"] for r in rows if r["objective"]})
+    scored = [r for r in rows if r["objective_value"] is not None]
+    best = None
+    if scored:
+        pick = min if direction.lower().startswith("min") else max
+        best = pick(scored, key=lambda r: r["objective_value"])
+    best_params = {k: best[k] for k in keys} if best else {}
+    best_value = best["objective_value"] if best else None
+    results = Path(str(OmegaConf.select(config, "hydra.sweep.dir", default="."))) / "optimization_results.yaml"
+    if results.is_file():  # the sweeper's own answer wins (Optuna)
+        saved = OmegaConf.to_container(OmegaConf.load(results))
+        if isinstance(saved, dict) and "best_params" in saved:
+            best_params, best_value = {str(k): v for k, v in saved["best_params"].items()}, saved.get("best_value")
+    from mlflow.entities import Metric, Param
+
+    params = [Param("study.objective", ",".join(names) or "none"), Param("study.direction", direction),
+              Param("study.trials", str(len(rows))), Param("study.swept", ",".join(keys)[:6000])]
+    params += [Param(f"best.{k}", str(v)[:6000]) for k, v in best_params.items()]
+    metrics = [Metric("best_value", float(best_value), int(time.time() * 1000), 0)] if best_value is not None else []
+    retry(client.log_batch, parent_id, params=params[:100], metrics=metrics)
+    retry(client.set_tag, parent_id, "objective", ",".join(names) or "none")
+    columns = list(rows[0]) if rows else ["run_id", *keys, "objective", "objective_value", "test_mean"]
+    table = {c: [r.get(c) for r in rows] for c in columns}
+    retry(client.log_dict, parent_id, table, "study/trials.json")
+    import csv
+    import io
+
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows({c: ("" if r.get(c) is None else r.get(c)) for c in columns} for r in rows)
+    retry(client.log_text, parent_id, buf.getvalue(), "study/trials.csv")
+    return {"objective": names, "best_params": best_params, "best_value": best_value, "rows": rows}

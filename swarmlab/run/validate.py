@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.core.errors import ConfigError, one_line
 from swarmlab.core.files import check_creatable
@@ -89,25 +89,29 @@ def component_configs(cfg: DictConfig) -> dict[str, Any]:
     return configs
 
 
-def check_run_values(cfg: DictConfig) -> None:
+def check_run_values(cfg: DictConfig):
+    """The top-level settings (no groups) as a checked `SwarmlabConfig`."""
     from swarmlab.core.config import SwarmlabConfig
 
     kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume",
-                                      "spawns_per_epoch", "race_top", "race_spawns", "race_min", "eval_seeds",
-                                      "max_episodes")
+                                      "patience", "objective", "max_episodes")
               if k in cfg}
+    if "spawns" in cfg:
+        kwargs["spawns"] = OmegaConf.to_container(cfg.spawns, resolve=True)
     try:
-        SwarmlabConfig(**kwargs)
+        run = SwarmlabConfig(**kwargs)
     except ConfigError:
         raise
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
-    for key in ("progress", "figures", "race_fixed"):
-        if key in cfg and not isinstance(cfg.get(key), bool):
-            raise ConfigError(f"{key}: expected true or false, got {cfg.get(key)!r}")
+    for key in ("progress", "figures", "spawns.race"):
+        value = OmegaConf.select(cfg, key, default=False)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+    return run
 
 
-def check_consistency(configs: dict[str, Any]) -> None:
+def check_consistency(configs: dict[str, Any], train: list[int] = (0,)) -> None:
     """Checks that need two groups at once."""
     from swarmlab.core import registry
 
@@ -118,8 +122,8 @@ def check_consistency(configs: dict[str, Any]) -> None:
         raise ConfigError(f"fitness.window: expected at most world.ticks = {ticks}, got {window}")
     if hasattr(world, "preflight"):
         world.preflight()  # the world's own checks of its sizes (agents that fit in the spawn region)
-    if n * len(world.spawn_seeds) <= 20000:  # the real spawn is cheap at these sizes: run it
-        world.spawn(world.spawn_seeds[:8])
+    if n * len(train) <= 20000:  # the real spawn is cheap at these sizes: run it
+        world.spawn(list(train[:8]))
     dyn = configs.get("dynamics")
     v_max, dt = getattr(dyn, "v_max", None), getattr(dyn, "dt", None)
     if v_max is not None and dt is not None:
@@ -161,12 +165,13 @@ def population_of(opt: Any) -> tuple[str, int]:
     return "optimizer", 1
 
 
-def estimate(configs: dict[str, Any]) -> dict[str, Any]:
-    """Memory (bytes) and compiled work (seconds on all cores) of one epoch, from the run's sizes."""
+def estimate(configs: dict[str, Any], spawns: int = 1) -> dict[str, Any]:
+    """Memory (bytes) and compiled work (seconds on all cores) of one epoch, from the run's sizes
+    (`spawns`: the training spawns every candidate is scored on in an epoch)."""
     from swarmlab.core import registry
 
     world = registry.worlds.build(configs["world"])
-    n, ticks, spawns = world.n_agents, world.ticks, len(world.spawn_seeds)
+    n, ticks = world.n_agents, world.ticks
     pop_key, pop = population_of(configs["optimizer"])
     fitness_cls = registry.fitnesses.entry(configs["fitness"].name).cls
     features = int(getattr(fitness_cls, "n_features", 2) or 2)
@@ -196,9 +201,10 @@ def _size(b: float) -> str:
     return f"{b:.3g} PB"
 
 
-def check_resources(configs: dict[str, Any]) -> None:
-    est = estimate(configs)
-    sizes = (f"{est['population_key']} = {est['population']} x world.spawn_seeds: {est['spawns']} x "
+def check_resources(configs: dict[str, Any], spawns: int = 1) -> None:
+    est = estimate(configs, spawns)
+    sizes = (f"{est['population_key']} = {est['population']} x training spawns (spawns.train, spawns.per_epoch): "
+             f"{est['spawns']} x "
              f"world.ticks = {est['ticks']} x world.n_agents = {est['agents']}")
     # name the biggest factor first: that is what the user will want to lower
     factors = {est["population_key"]: est["population"] * est["spawns"], "world.ticks": est["ticks"],
@@ -254,10 +260,10 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
         raise ConfigError(f"config: expected a mapping, got {type(cfg).__name__}")
     load_components()
     check_keys(cfg)
-    check_run_values(cfg)
+    spawns = check_run_values(cfg).spawns
     configs = component_configs(cfg)
-    check_consistency(configs)
-    check_resources(configs)
+    check_consistency(configs, spawns.seeds("train"))
+    check_resources(configs, len(spawns.seeds("train")) + spawns.per_epoch)
     for reporter in (configs.get("reporter") or {}).values():  # each reporter's own quick checks (a store)
         check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)  # optional (contract)
         if check is not None:

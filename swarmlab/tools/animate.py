@@ -634,7 +634,7 @@ def check_agent(episode, agent: int) -> int:
 
 
 def load(genome_path: Path, overrides: list[str]):
-    """The episode and genome of a saved controller, with the settings it was trained with."""
+    """The episode, genome and spawn sets of a saved controller, with the settings it was trained with."""
     from swarmlab.core import assembly
     from swarmlab.tools.evaluate import compose_config, load_genome_file
 
@@ -642,7 +642,7 @@ def load(genome_path: Path, overrides: list[str]):
     cfg = compose_config(genome_path, data, overrides)
     episode = assembly.build_episode(assembly.component_configs(cfg))
     genome = episode.controller.genome_from_json(data, source=str(genome_path))
-    return episode, genome
+    return episode, genome, assembly.spawns_of(cfg)
 
 
 def default_out(genome_path: Path, spawn: int, agent: int, suffix: str = ".mp4") -> Path:
@@ -661,8 +661,8 @@ def main(argv: list[str] | None = None) -> None:
         gif = str(own["out"] or "").lower().endswith(".gif")  # GIFs are big: fewer, smaller frames by default
         opts = {"every": own["every"] or (2 if gif else 1), "fps": own["fps"], "ticks": own["ticks"],
                 "trail": own["trail"], "width": own["width"] or (640 if gif else 1280)}
-        episode, genome = load(genome_path, overrides)
-        spawn = int(episode.world.spawn_seeds[0]) if own["spawn"] is None else own["spawn"]
+        episode, genome, spawns = load(genome_path, overrides)
+        spawn = spawns.seeds("train")[0] if own["spawn"] is None else own["spawn"]
         agent = check_agent(episode, own["agent"])
         out = Path(own["out"]) if own["out"] else default_out(genome_path, spawn, agent)
         if out.suffix.lower() not in (".mp4", ".gif"):

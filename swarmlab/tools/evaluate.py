@@ -1,20 +1,22 @@
 """Score a saved controller over many spawn seeds.
 
-    swarmlab-evaluate genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]
+    swarmlab-evaluate genome=PATH [spawns=test] [output=PATH] [overrides ...]
 
 PATH is a `best_genome.json` of a run (its run's `.hydra/config.yaml` supplies the
 settings it was trained with) or a TENNlab network JSON (scored with controller=snn at
 the default settings). Further `key=value` overrides apply on top, e.g.
-`controller.pre=5` or `world.n_agents=20`. Spawn seeds are first_seed .. first_seed+seeds-1
-(the default first_seed = 1 keeps the training spawn 0 out). Writes
-{"seeds": [...], "scores": [...], "mean": ..., "median": ..., "std": ...} to `output`.
+`controller.pre=5` or `world.n_agents=20`. `spawns` names the set it is scored on: one of the
+run's sets (`test`, the default: spawns 1..100 unless the run set `spawns.test`; `validation`;
+`train`) or spawns of your own (`spawns=200..299`, `spawns=[3,5,8]`), which the output calls
+`custom`. Writes {"set": "test", "seeds": [...], "scores": [...], "mean": ..., "median": ...,
+"std": ...} to `output`.
 
-Default output name: `evaluation_<genome>_<seeds>[_from<first_seed>][_<hash of the
-overrides>].json`, so evaluating `best_network.json` beside `best_genome.json`, or with
-other settings, never overwrites another evaluation. It goes next to the genome when the
-genome sits in a run directory, else under `outputs/evaluations/` (a data folder is
+Default output name: `evaluation_<genome>_<set>[_<first>-<last>][_<hash of the
+overrides>].json`, so evaluating `best_network.json` beside `best_genome.json`, on another
+set or with other settings, never overwrites another evaluation. It goes next to the genome
+when the genome sits in a run directory, else under `outputs/evaluations/` (a data folder is
 never written into). A genome of a run tracked in MLflow also logs the statistics to that
-run, as `eval_<name>_mean`, `_std`, `_median`, `_min`, `_max`, with the file as an artifact.
+run, as `eval/<set>/<name>/mean`, `std`, `median`, `min`, `max`, with the file as an artifact.
 """
 from __future__ import annotations
 
@@ -28,9 +30,9 @@ from swarmlab.core.paths import genome_path as genome_path_of
 from swarmlab.tools import cli
 
 PROG = "swarmlab-evaluate"
-USAGE = f"usage: {PROG} genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
-KEYS = (cli.Key("genome", required=True), cli.Key("seeds", cli.integer(1, "a positive integer"), 100),
-        cli.Key("first_seed", cli.integer(0, "a non-negative integer"), 1), cli.Key("output"))
+USAGE = f"usage: {PROG} genome=PATH [spawns=test|validation|train|FIRST..LAST|[a,b,...]] [output=PATH] [overrides ...]"
+KEYS = (cli.Key("genome", required=True), cli.Key("spawns", default="test"), cli.Key("output"))
+SET_NAMES = ("test", "validation", "train")
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
@@ -89,11 +91,39 @@ def claiming_controller(data: dict) -> str | None:
     return None
 
 
-def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
+def spawn_set_of(cfg, spawns: str) -> tuple[str, list[int]]:
+    """(the set's name, its spawn seeds): a set of the run's config by name, else spawns given here."""
+    from swarmlab.core import assembly
+    from swarmlab.run.spawns import spawn_set
+
+    if spawns in SET_NAMES:
+        seeds = assembly.spawns_of(cfg).seeds(spawns)
+        if not seeds:
+            raise ConfigError(f"spawns={spawns}: the run's spawns.{spawns} is empty; name spawns of your own "
+                              f"(spawns=FIRST..LAST)")
+        return spawns, seeds
+    text = spawns.strip()
+    if text.startswith("[") and text.endswith("]"):
+        items = [t.strip() for t in text[1:-1].split(",") if t.strip()]
+        if not all(t.isdigit() for t in items):
+            raise ConfigError(f"spawns={spawns}: expected {', '.join(SET_NAMES)}, FIRST..LAST or [a,b,...] "
+                              f"(non-negative integers)")
+        seeds = spawn_set([int(t) for t in items], "spawns")
+    else:
+        if ".." not in text:
+            raise ConfigError(f"spawns={spawns}: expected {', '.join(SET_NAMES)}, FIRST..LAST or [a,b,...]")
+        seeds = spawn_set(text, "spawns")
+    if not seeds:
+        raise ConfigError(f"spawns={spawns}: expected at least one spawn")
+    return "custom", seeds
+
+
+def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     from swarmlab.core import assembly, registry
 
     data = load_genome_file(genome_path)
     cfg = compose_config(genome_path, data, overrides)
+    set_name, seeds = spawn_set_of(cfg, spawns)
     configs = assembly.component_configs(cfg)
     episode = assembly.build_episode(configs)
     check = getattr(episode.controller, "check_genome_data", None)  # the controller's own checks of its files
@@ -111,6 +141,7 @@ def evaluate(genome_path: Path, seeds: list[int], overrides: list[str]) -> dict:
     scores = result.scores[0]
     return {
         "genome": str(genome_path),
+        "set": set_name,
         "controller": configs["controller"].name,
         "fitness": episode.fitness.label,
         "seeds": seeds,
@@ -124,14 +155,14 @@ def is_run_dir(directory: Path) -> bool:
     return (Path(directory) / ".hydra" / "config.yaml").is_file()
 
 
-def default_output(genome_path: Path, seeds: int, first_seed: int, overrides: list[str]) -> Path:
-    """A name that says what was evaluated, how often and with which settings; in the run
+def default_output(genome_path: Path, set_name: str, seeds: list[int], overrides: list[str]) -> Path:
+    """A name that says what was evaluated, on which set and with which settings; in the run
     directory when the genome belongs to one, else under outputs/evaluations/."""
     import hashlib
 
-    name = f"evaluation_{genome_path.stem}_{seeds}"
-    if first_seed != 1:
-        name += f"_from{first_seed}"
+    name = f"evaluation_{genome_path.stem}_{set_name}_{seeds[0]}-{seeds[-1]}"
+    if len(seeds) != seeds[-1] - seeds[0] + 1:
+        name += "_" + hashlib.sha1(",".join(map(str, seeds)).encode()).hexdigest()[:6]
     if overrides:
         name += "_" + hashlib.sha1("\n".join(sorted(overrides)).encode()).hexdigest()[:6]
     directory = genome_path.parent if is_run_dir(genome_path.parent) else Path("outputs") / "evaluations"
@@ -211,15 +242,16 @@ def main(argv: list[str] | None = None) -> None:
     with cli.errors(PROG):
         own, overrides = parse(argv)
         genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
-        seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
-        out = Path(own["output"] or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
-        report = evaluate(genome_path, seeds, overrides)
+        report = evaluate(genome_path, own["spawns"], overrides)
+        seeds = report["seeds"]
+        out = Path(own["output"] or default_output(genome_path, report["set"], seeds, overrides))
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(out, report)
-    key = "eval_" + out.stem.removeprefix("evaluation_")
-    run_id = log_to_run(genome_path, {f"{key}_{k}": report[k] for k in ("mean", "std", "median", "min", "max")},
+    key = f"eval/{report['set']}/{genome_path.stem}"
+    run_id = log_to_run(genome_path, {f"{key}/{k}": report[k] for k in ("mean", "std", "median", "min", "max")},
                         files=[out])
-    print(f"{report['fitness']} over {len(seeds)} spawn seeds: mean {report['mean']:.4f}, "
+    what = f"{seeds[0]}..{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else f"{len(seeds)} spawns"
+    print(f"{report['fitness']} on the {report['set']} spawns ({what}): mean {report['mean']:.4f}, "
           f"median {report['median']:.4f} -> {out}" + (f" (MLflow run {run_id})" if run_id else ""))
 
 

@@ -65,20 +65,20 @@ def plot_fitness(history: list[dict], out: Path, label: str = "fitness", title: 
     panel zooms on the top band where runs differ."""
     fig, (ax, zx) = _figure((7.5, 6.5), nrows=2, ncols=1, sharex=True, gridspec_kw={"height_ratios": [1.4, 1]})
     epochs = np.array([h["epoch"] for h in history])
-    best = np.array([h["best"] for h in history])
-    so_far = np.array([h["best_so_far"] for h in history])
+    best = np.array([h["train/best"] for h in history])
+    so_far = np.array([h["train/best_so_far"] for h in history])
     # every population fitness as one scatter per panel (one per epoch is thousands of artists)
-    dots_x = np.concatenate([np.full(len(h["fitness"]), h["epoch"]) for h in history])
-    dots_y = np.concatenate([np.asarray(h["fitness"], dtype=float) for h in history])
+    dots_x = np.concatenate([np.full(len(h["train/fitness"]), h["epoch"]) for h in history])
+    dots_y = np.concatenate([np.asarray(h["train/fitness"], dtype=float) for h in history])
     for a in (ax, zx):
         a.scatter(dots_x, dots_y, s=4, alpha=0.2, color="tab:blue", lw=0, zorder=1)
         a.step(epochs, so_far, where="post", color="0.35", lw=2.5, alpha=0.5, label="best so far", zorder=2)
         a.plot(epochs, best, color="tab:green", lw=1.0, marker="o", ms=2.5, label="best of epoch", zorder=3)
-    ax.plot(epochs, [h["mean"] for h in history], color="tab:orange", lw=1.0, label="mean", zorder=3)
+    ax.plot(epochs, [h["train/mean"] for h in history], color="tab:orange", lw=1.0, label="mean", zorder=3)
     first = int(epochs[int(np.argmax(so_far >= so_far[-1]))])
     zx.annotate(f"{so_far[-1]:.4f} first at epoch {first}", xy=(first, so_far[-1]), xytext=(0.55, 0.12),
                 textcoords="axes fraction", arrowprops={"arrowstyle": "->", "lw": 0.8}, fontsize=8)
-    ax.set(ylabel=label, ylim=(0, 1.02), title=title or "population fitness per epoch")
+    ax.set(ylabel=label, ylim=(0, 1.02), title=title or "population fitness per epoch (training spawns)")
     zx.set(xlabel="epoch", ylabel=f"{label} (top band)", ylim=zoom_limits(best))
     ax.legend(loc="lower right", fontsize=8)
     _save(fig, out, left=0.1, right=0.97, bottom=0.08, top=0.93, hspace=0.08)
@@ -234,7 +234,7 @@ def main(argv: list[str] | None = None) -> None:
         spawn = 0
         if (run_dir / ".hydra" / "config.yaml").is_file():
             run = load_run(run_dir)
-            episode, genome, spawn = run.episode, run.genome, run.episode.world.spawn_seeds[0]
+            episode, genome, spawn = run.episode, run.genome, run.train_spawns[0]
         made = write_figures(run_dir, episode, genome, spawn)
     for p in made:
         print(p)

@@ -3,27 +3,33 @@
     swarmlab-report DIR [DIR ...]            run or sweep directories
     swarmlab-report parent=RUN_ID            a sweep's MLflow parent run
     swarmlab-report experiment=NAME          every run of an MLflow experiment
-    options: out=DIR  eval_seeds=100  tracking_uri=URI  mlflow=true|false
+    options: out=DIR  test=1..100  tracking_uri=URI  mlflow=true|false
 
 Runs are grouped into pipelines by their name without the seed (experiment or preset,
 components, hash of the result-changing overrides; `swarmlab.run.naming`). It writes, as PNG
 and SVG, into `out` (default: `<sweep dir>/report` for one directory, else
 `outputs/reports/<time>`):
 
-- best_fitness: best fitness per epoch, one line per run, a band (min to max across the
-  seeds) per pipeline, each pipeline's best run highlighted with the epoch its best was
-  first reached, and a panel zoomed on the top band (the paper's "Population Best Fitness
-  per Epoch");
-- population: every population fitness per epoch of each pipeline's best run;
+- best_fitness: the best training score per epoch, one line per run, a band (min to max
+  across the seeds) per pipeline, each pipeline's best run highlighted with the epoch its
+  best was first reached, and a panel zoomed on the top band (the paper's "Population Best
+  Fitness per Epoch");
+- population: every candidate's training score per epoch of each pipeline's best run;
 - network_size: neurons and synapses of the epoch's best network (runs whose optimiser records them);
-- heldout: a violin of the fitness over the held-out spawn seeds for each pipeline's best
-  run, its mean marked and its training score as a dot (the paper's robustness figure);
-- comparison.md / comparison.csv: per pipeline the number of runs, the final best (mean ±
-  std, median, IQR), the held-out mean ± std, the epochs to reach each of the fitness's
-  `thresholds` (circliness: 0.95 and 0.98) and the wall time; runs.csv: the same per run.
+- test: a violin of the scores over the test spawns for each pipeline's best run, its mean
+  marked and its training (and validation) score as dots (the paper's robustness figure);
+- trials (an Optuna sweep): the objective and the test score of every trial against each
+  swept parameter, with the rank correlation of objective and test; trials.csv;
+- comparison.md / comparison.csv: per pipeline the number of runs, the best's train,
+  validation and test scores (mean ± std over the runs; median and IQR of the selection
+  score), the epochs to reach each of the fitness's `thresholds` (`Fitness.thresholds`) and
+  the wall time; runs.csv: the same per run.
 
-Held-out scores come from each run's `heldout_<n>.json` (written at the end of a run);
-a run without one is scored here over `eval_seeds` held-out spawns (0: leave it out).
+A run's best is the one the run selected (README, "The run's best"): on its validation set
+where it has one, else on the training score; a pipeline's best run is chosen the same way,
+never by a test score. Test scores come from each run's `test.json` (written at the end of
+a run); a run without one is scored here on its own `spawns.test`, or on `test=SET`
+(`first..last` or a list; `test=` leaves them out).
 The figures and tables are logged to MLflow: to the sweep's parent run when every run has
 the same parent, else to a new run tagged `report` in the runs' experiment.
 """
@@ -40,15 +46,15 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.run.heldout import TEST_FILE
 from swarmlab.tools import cli
 
 PROG = "swarmlab-report"
 USAGE = (f"usage: {PROG} DIR [DIR ...] | parent=RUN_ID | experiment=NAME "
-         "[out=DIR] [eval_seeds=100] [tracking_uri=URI] [mlflow=true|false]")
-KEYS = (cli.Key("parent"), cli.Key("experiment"), cli.Key("out"),
-        cli.Key("eval_seeds", cli.integer(0, "a non-negative integer"), 100), cli.Key("tracking_uri"),
+         "[out=DIR] [test=1..100] [tracking_uri=URI] [mlflow=true|false]")
+KEYS = (cli.Key("parent"), cli.Key("experiment"), cli.Key("out"), cli.Key("test"), cli.Key("tracking_uri"),
         cli.Key("mlflow", cli.boolean, True))
-FIGURES = ("best_fitness", "population", "network_size", "heldout")
+FIGURES = ("best_fitness", "population", "network_size", "test", "trials")
 
 
 # -- runs -------------------------------------------------------------------------------------
@@ -61,16 +67,37 @@ class RunData:
     label: str  # the fitness's name
     history: list[dict]
     summary: dict | None = None
-    heldout: dict | None = None  # {"seeds": [...], "scores": [...], "mean": ...}
+    test: dict | None = None  # test.json: {"seeds": [...], "scores": [...], "mean": ...}
+    test_spawns: list | None = None  # the run's own spawns.test
+    overrides: tuple = ()  # its command-line overrides (the swept values of a sweep's trial)
+    sweeper: str = ""  # the sweeper of the sweep it belongs to (hydra.sweeper._target_)
     run_id: str | None = None  # its MLflow run, when known
     parent_id: str | None = None
     thresholds: tuple[float, ...] = ()  # the fitness's scores to reach (`Fitness.thresholds`)
 
     @property
+    def best(self) -> dict:
+        return (self.summary or {}).get("best") or {}
+
+    @property
     def final_best(self) -> float:
-        if self.summary and "best_fitness" in self.summary:
-            return float(self.summary["best_fitness"])
-        return float(self.history[-1]["best_so_far"]) if self.history else float("nan")
+        """The best's training score (a run without summary: the best training score so far)."""
+        if self.best.get("train") is not None:
+            return float(self.best["train"])
+        return float(self.history[-1]["train/best_so_far"]) if self.history else float("nan")
+
+    @property
+    def validation(self) -> float | None:
+        return self.best.get("validation")
+
+    @property
+    def selection(self) -> float:
+        """The score the run selected its best on: validation where it has a set, else training."""
+        return float(self.validation) if self.validation is not None else self.final_best
+
+    @property
+    def objective(self) -> float | None:
+        return ((self.summary or {}).get("objective") or {}).get("value")
 
     @property
     def epochs(self) -> np.ndarray:
@@ -87,13 +114,13 @@ class RunData:
 
     def epochs_to(self, threshold: float) -> int | None:
         """First epoch whose best so far reaches `threshold` (None: never)."""
-        so_far = self.column("best_so_far")
+        so_far = self.column("train/best_so_far")
         hit = np.nonzero(so_far >= threshold)[0]
         return int(self.epochs[hit[0]]) if hit.size else None
 
     @property
     def first_best_epoch(self) -> int:
-        so_far = self.column("best_so_far")
+        so_far = self.column("train/best_so_far")
         return int(self.epochs[int(np.argmax(so_far >= so_far.max()))])
 
     @property
@@ -132,14 +159,22 @@ def read_run(run_dir: Path) -> RunData:
         raise ConfigError(f"{run_dir}: history.jsonl has no epochs yet")
     summary_path = run_dir / "summary.json"
     summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
-    heldout = None
-    files = sorted(run_dir.glob("heldout_*.json"), key=lambda p: int(p.stem.split("_")[-1])
-                   if p.stem.split("_")[-1].isdigit() else 0)
-    if files:
-        heldout = json.loads(files[-1].read_text())
+    test_path = run_dir / TEST_FILE
+    test = json.loads(test_path.read_text()) if test_path.is_file() else None
+    from omegaconf import OmegaConf
+
+    from swarmlab.run.spawns import spawn_set
+
+    spawns = OmegaConf.select(cfg, "spawns.test", default=None)
+    spawns = OmegaConf.to_container(spawns) if OmegaConf.is_config(spawns) else spawns
+    hydra = run_dir / ".hydra" / "hydra.yaml"
+    sweeper = str(OmegaConf.select(OmegaConf.load(hydra), "hydra.sweeper._target_", default="")) \
+        if hydra.is_file() else ""
     return RunData(run_dir=run_dir, name=run_name(cfg, overrides), pipeline=pipeline_name(cfg, overrides),
                    seed=int(cfg.seed), label=str(cfg.fitness.name), history=history, summary=summary,
-                   heldout=heldout, thresholds=fitness_thresholds(str(cfg.fitness.name)))
+                   test=test, test_spawns=spawn_set(spawns, f"{run_dir}: spawns.test"),
+                   overrides=tuple(str(o) for o in overrides or ()), sweeper=sweeper,
+                   thresholds=fitness_thresholds(str(cfg.fitness.name)))
 
 
 def find_run_dirs(paths) -> list[Path]:
@@ -159,20 +194,20 @@ def find_run_dirs(paths) -> list[Path]:
     return list(dict.fromkeys(found))
 
 
-def fill_heldout(runs: list[RunData], n: int) -> None:
-    """Score every run that has no held-out scores over n held-out spawns (n = 0: leave them)."""
-    if n <= 0:
-        return
+def fill_test(runs: list[RunData], spawns: list[int] | None = None) -> None:
+    """Score every run that has no test scores on the test spawns: `spawns`, else its own
+    `spawns.test` (an empty set: leave it)."""
     from swarmlab.core.assembly import load_run
-    from swarmlab.run.heldout import heldout_seeds, score
+    from swarmlab.run.heldout import score
 
     for run in runs:
-        if run.heldout is not None:
+        seeds = run.test_spawns if spawns is None else spawns
+        if run.test is not None or not seeds:
             continue
         loaded = load_run(run.run_dir)
         if loaded.genome is None:
             continue
-        run.heldout = score(loaded.episode, loaded.genome, heldout_seeds(loaded.episode.world.spawn_seeds, n))
+        run.test = score(loaded.episode, loaded.genome, seeds)
 
 
 def pipelines(runs: list[RunData]) -> dict[str, list[RunData]]:
@@ -195,7 +230,41 @@ def pipelines(runs: list[RunData]) -> dict[str, list[RunData]]:
 
 
 def best_run(runs: list[RunData]) -> RunData:
-    return max(runs, key=lambda r: r.final_best)
+    """The run whose best scores highest on the set it was selected on (never the test set)."""
+    return max(runs, key=lambda r: r.selection)
+
+
+def is_sampled_sweep(runs: list[RunData]) -> bool:
+    """Trials of one sampling sweep (Optuna): drawn as trials, not as a pipeline per trial."""
+    return len(runs) > 1 and all("optuna" in r.sweeper.lower() for r in runs) and len({r.parent_id for r in runs}) <= 1
+
+
+def swept_values(runs: list[RunData]) -> dict[str, list[str]]:
+    """The overrides whose value differs between the runs: the swept parameters, a value per run."""
+    per_run = [dict(o.lstrip("+").split("=", 1) for o in r.overrides if "=" in o) for r in runs]
+    keys = sorted({k for d in per_run for k in d})
+    return {k: [d.get(k, "") for d in per_run] for k in keys if len({d.get(k) for d in per_run}) > 1}
+
+
+def spearman(a, b) -> float | None:
+    """Rank correlation of two score lists (average ranks for ties); None below three pairs."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    if keep.sum() < 3:
+        return None
+
+    def ranks(x):
+        order = np.argsort(x, kind="stable")
+        r = np.empty(len(x))
+        r[order] = np.arange(len(x), dtype=float)
+        for v in np.unique(x):  # ties share their mean rank
+            r[x == v] = r[x == v].mean()
+        return r
+
+    ra, rb = ranks(a[keep]), ranks(b[keep])
+    if ra.std() == 0 or rb.std() == 0:
+        return None
+    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 # -- figures ----------------------------------------------------------------------------------
@@ -243,7 +312,7 @@ def fig_best_fitness(groups: dict[str, list[RunData]]):
         n_epochs = max(len(r.history) for r in runs)
         grid = np.full((len(runs), n_epochs), np.nan)
         for k, r in enumerate(runs):
-            grid[k, : len(r.history)] = r.column("best")
+            grid[k, : len(r.history)] = r.column("train/best")
         epochs = np.arange(1, n_epochs + 1)
         with np.errstate(all="ignore"):
             lo, hi = np.nanmin(grid, axis=0), np.nanmax(grid, axis=0)
@@ -251,15 +320,16 @@ def fig_best_fitness(groups: dict[str, list[RunData]]):
             ax.fill_between(epochs, lo, hi, color=color, alpha=0.18, lw=0, label=f"{name}: min-max of {len(runs)} seeds")
             for r in runs:
                 is_best = r is champion
-                ax.plot(r.epochs, r.column("best"), color=color, lw=2.2 if is_best else 0.8, alpha=1 if is_best else 0.6,
+                ax.plot(r.epochs, r.column("train/best"), color=color, lw=2.2 if is_best else 0.8, alpha=1 if is_best else 0.6,
                         label=f"{r.name} (best run)" if is_best else r.name, zorder=3 if is_best else 2)
         first = champion.first_best_epoch
         zoom.annotate(f"{champion.name}: {champion.final_best:.4f} first at epoch {first}",
                       xy=(first, champion.final_best), xytext=(0.3, 0.06 + 0.08 * index),
                       textcoords="axes fraction",
                       fontsize=8, color=color, arrowprops={"arrowstyle": "->", "color": color, "lw": 0.8})
-    top.set(ylabel=f"best {label} of the epoch", ylim=(0, 1.02), title=f"population best {label} per epoch")
-    zoom.set(xlabel="epoch", ylabel=f"best {label} (top band)", ylim=_top_band(groups))
+    top.set(ylabel=f"best training {label} of the epoch", ylim=(0, 1.02),
+            title=f"population best {label} per epoch (training spawns)")
+    zoom.set(xlabel="epoch", ylabel=f"best training {label} (top band)", ylim=_top_band(groups))
     handles, labels = top.get_legend_handles_labels()
     keep = [(h, lab) for h, lab in zip(handles, labels) if "min-max" in lab or "(best run)" in lab]
     top.legend(*zip(*keep), loc="lower right", fontsize=7)
@@ -274,10 +344,10 @@ def fig_population(groups: dict[str, list[RunData]]):
     colors = _pipeline_colors(groups)
     for ax, (name, runs) in zip(axes, groups.items()):
         r, color = best_run(runs), colors[name]
-        xs = np.concatenate([np.full(len(h["fitness"]), h["epoch"]) for h in r.history])
-        ys = np.concatenate([np.asarray(h["fitness"], dtype=float) for h in r.history])
-        ax.scatter(xs, ys, s=4, alpha=0.2, color=color, lw=0, label="one candidate")
-        ax.plot(r.epochs, r.column("best"), color="black", lw=0.8, label="best of epoch")
+        xs = np.concatenate([np.full(len(h["train/fitness"]), h["epoch"]) for h in r.history])
+        ys = np.concatenate([np.asarray(h["train/fitness"], dtype=float) for h in r.history])
+        ax.scatter(xs, ys, s=4, alpha=0.2, color=color, lw=0, label="one candidate (training score)")
+        ax.plot(r.epochs, r.column("train/best"), color="black", lw=0.8, label="best of epoch")
         ax.set(ylabel=r.label, ylim=(-0.02, 1.02), title=f"{name}: every candidate per epoch, best run (seed {r.seed})")
         ax.legend(loc="lower right", fontsize=7)
     axes[-1].set_xlabel("epoch")
@@ -316,19 +386,19 @@ def fig_network_size(groups: dict[str, list[RunData]]):
     return fig
 
 
-def fig_heldout(groups: dict[str, list[RunData]]):
-    """A violin per pipeline of its best run's held-out scores, mean as a bar, training score
-    as a dot (None when no run has held-out scores)."""
+def fig_test(groups: dict[str, list[RunData]]):
+    """A violin per pipeline of its best run's test scores, mean as a bar, training and validation
+    scores as dots (None when no run has test scores)."""
     rows = []
     for name, runs in groups.items():
-        scored = [r for r in runs if r.heldout]
+        scored = [r for r in runs if r.test]
         if scored:
             rows.append((name, best_run(scored)))
     if not rows:
         return None
     fig = _figure(figsize=(9, 1.2 + 1.3 * len(rows)))
     ax = fig.subplots()
-    data = [np.asarray(r.heldout["scores"], dtype=float) for _, r in rows]
+    data = [np.asarray(r.test["scores"], dtype=float) for _, r in rows]
     pos = np.arange(1, len(rows) + 1)
     import matplotlib
 
@@ -341,15 +411,63 @@ def fig_heldout(groups: dict[str, list[RunData]]):
         body.set_alpha(0.45)
     parts["cmeans"].set_color("black")
     ax.scatter([r.final_best for _, r in rows], pos, color="tab:red", zorder=3, s=25, label="training score")
+    validated = [(r.validation, p) for (_, r), p in zip(rows, pos) if r.validation is not None]
+    if validated:
+        ax.scatter(*zip(*validated), color="tab:purple", marker="D", zorder=3, s=22, label="validation score")
     for p, d in zip(pos, data):
-        ax.annotate(f"mean {d.mean():.4f}", (d.mean(), p), xytext=(0, 22), textcoords="offset points",
+        ax.annotate(f"test mean {d.mean():.4f}", (d.mean(), p), xytext=(0, 22), textcoords="offset points",
                     ha="center", fontsize=7)
     ax.set_yticks(pos, [f"{name}\n{r.name}" for name, r in rows], fontsize=7)
     label = _label([r for _, r in rows])
-    n = {len(r.heldout["scores"]) for _, r in rows}
-    ax.set(xlabel=label, title=f"{label} over {'/'.join(str(k) for k in sorted(n))} held-out spawn seeds "
-                                f"(bar: mean; dot: training score)")
+    n = {len(r.test["scores"]) for _, r in rows}
+    ax.set(xlabel=label, title=f"{label} over {'/'.join(str(k) for k in sorted(n))} test spawns "
+                                f"(bar: mean; dots: training / validation score)")
     ax.legend(loc="lower left", fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def trial_rows(runs: list[RunData]) -> list[dict]:
+    """One row per trial of a sampled sweep: its swept values, objective, scores per set."""
+    swept = swept_values(runs)
+    rows = []
+    for k, r in enumerate(runs):
+        objective = (r.summary or {}).get("objective") or {}
+        rows.append({"trial": r.run_dir.name.split("_", 1)[0], **{key: v[k] for key, v in swept.items()},
+                     "objective": objective.get("name"), "objective_value": objective.get("value"),
+                     "train": r.final_best, "validation": r.validation,
+                     "test_mean": r.test["mean"] if r.test else None, "run_dir": str(r.run_dir)})
+    return rows
+
+
+def fig_trials(runs: list[RunData]):
+    """A sampled sweep as trials: objective and test score against each swept parameter."""
+    swept = swept_values(runs)
+    if not swept:
+        return None
+    objective = np.array([np.nan if r.objective is None else r.objective for r in runs], dtype=float)
+    test = np.array([r.test["mean"] if r.test else np.nan for r in runs], dtype=float)
+    names = {((r.summary or {}).get("objective") or {}).get("name") for r in runs} - {None}
+    what = "/".join(sorted(names)) or "objective"
+    rho = spearman(objective, test)
+    fig = _figure(figsize=(4.2 * len(swept), 3.6))
+    axes = np.atleast_1d(fig.subplots(1, len(swept), squeeze=False)[0])
+    for ax, (key, values) in zip(axes, swept.items()):
+        try:
+            xs = np.array([float(v) for v in values])
+            labels = None
+        except ValueError:  # categorical
+            cats = sorted(set(values))
+            xs = np.array([cats.index(v) for v in values], dtype=float)
+            labels = cats
+        ax.scatter(xs, objective, color="tab:blue", s=22, label=f"objective ({what})")
+        ax.scatter(xs, test, color="tab:red", marker="x", s=22, label="test mean")
+        if labels is not None:
+            ax.set_xticks(range(len(labels)), labels, fontsize=7)
+        ax.set(xlabel=key, ylabel=_label(runs))
+    axes[0].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"{len(runs)} trials; rank correlation of objective and test: "
+                 f"{'–' if rho is None else f'{rho:.2f}'}", fontsize=9)
     fig.tight_layout()
     return fig
 
@@ -364,18 +482,20 @@ def _stats(values) -> dict:
 
 
 def comparison(groups: dict[str, list[RunData]], thresholds=None) -> list[dict]:
-    """One row per pipeline: runs, final best, held-out, epochs to the thresholds (default: the
-    fitnesses' own), wall time."""
+    """One row per pipeline: runs, the best's train / validation / test scores, epochs to the
+    thresholds (default: the fitnesses' own), wall time."""
     thresholds = thresholds_of(groups) if thresholds is None else thresholds
     rows = []
     for name, runs in groups.items():
         best = _stats([r.final_best for r in runs])
-        held = _stats([r.heldout["mean"] for r in runs if r.heldout])
+        val = _stats([r.validation for r in runs])
+        held = _stats([r.test["mean"] for r in runs if r.test])
         wall = _stats([r.wall_seconds for r in runs])
         row = {"pipeline": name, "runs": len(runs), "fitness": _label(runs),
-               "best_mean": best["mean"], "best_std": best["std"], "best_median": best["median"],
-               "best_q25": best["q25"], "best_q75": best["q75"],
-               "heldout_runs": held["n"], "heldout_mean": held["mean"], "heldout_std": held["std"],
+               "train_mean": best["mean"], "train_std": best["std"], "train_median": best["median"],
+               "train_q25": best["q25"], "train_q75": best["q75"],
+               "validation_runs": val["n"], "validation_mean": val["mean"], "validation_std": val["std"],
+               "test_runs": held["n"], "test_mean": held["mean"], "test_std": held["std"],
                "wall_mean": wall["mean"], "wall_std": wall["std"]}
         for thr in thresholds:
             hits = [r.epochs_to(thr) for r in runs]
@@ -392,10 +512,10 @@ def run_rows(groups: dict[str, list[RunData]], thresholds=None) -> list[dict]:
     for name, runs in groups.items():
         for r in runs:
             row = {"pipeline": name, "run": r.name, "seed": r.seed, "epochs": len(r.history),
-                   "final_best": r.final_best, "first_best_epoch": r.first_best_epoch,
-                   "heldout_mean": r.heldout["mean"] if r.heldout else None,
-                   "heldout_std": r.heldout["std"] if r.heldout else None,
-                   "heldout_seeds": len(r.heldout["scores"]) if r.heldout else 0,
+                   "train": r.final_best, "validation": r.validation, "first_best_epoch": r.first_best_epoch,
+                   "test_mean": r.test["mean"] if r.test else None,
+                   "test_std": r.test["std"] if r.test else None,
+                   "test_spawns": len(r.test["scores"]) if r.test else 0,
                    "wall_seconds": r.wall_seconds, "run_dir": str(r.run_dir)}
             for thr in thresholds:
                 row[f"epochs_to_{thr}"] = r.epochs_to(thr)
@@ -410,23 +530,27 @@ def _f(x, digits=4) -> str:
 def markdown(rows: list[dict], thresholds=None) -> str:
     if thresholds is None:  # the thresholds the rows were counted for
         thresholds = [float(k.removeprefix("reached_")) for k in (rows[0] if rows else {}) if k.startswith("reached_")]
-    head = ["pipeline", "runs", "final best (mean ± std)", "median", "IQR", "held-out (mean ± std)"]
+    head = ["pipeline", "runs", "train (mean ± std)", "median", "IQR", "validation (mean ± std)", "test (mean ± std)"]
     head += [f"epochs to {t} (median, reached)" for t in thresholds] + ["wall s (mean ± std)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
     for r in rows:
-        cells = [r["pipeline"], str(r["runs"]), f"{_f(r['best_mean'])} ± {_f(r['best_std'])}", _f(r["best_median"]),
-                 f"{_f(r['best_q25'])} – {_f(r['best_q75'])}",
-                 (f"{_f(r['heldout_mean'])} ± {_f(r['heldout_std'])}" + (f" ({r['heldout_runs']} runs)"
-                                                                          if r["heldout_runs"] != r["runs"] else ""))]
+        cells = [r["pipeline"], str(r["runs"]), f"{_f(r['train_mean'])} ± {_f(r['train_std'])}", _f(r["train_median"]),
+                 f"{_f(r['train_q25'])} – {_f(r['train_q75'])}"]
+        for key in ("validation", "test"):
+            n = r[f"{key}_runs"]
+            cells.append("–" if not n else f"{_f(r[f'{key}_mean'])} ± {_f(r[f'{key}_std'])}"
+                         + (f" ({n} runs)" if n != r["runs"] else ""))
         for t in thresholds:
             med = r[f"epochs_to_{t}_median"]
             cells.append(f"{'–' if med is None else f'{med:g}'} ({r[f'reached_{t}']}/{r['runs']})")
         cells.append(f"{_f(r['wall_mean'], 1)} ± {_f(r['wall_std'], 1)}")
         lines.append("| " + " | ".join(cells) + " |")
     label = rows[0]["fitness"] if rows else "fitness"
-    return (f"Fitness: {label}. Final best: the best {label} of each run; held-out: each run's best controller's "
-            f"mean over the held-out spawn seeds; epochs to a threshold: the first epoch whose best so far "
-            f"reaches it, median over the runs that did.\n\n" + "\n".join(lines) + "\n")
+    return (f"Fitness: {label}. Each run's best (selected on its validation spawns where it has them, else on "
+            f"its training score): train, its mean {label} on the training spawns; validation, on the validation "
+            f"spawns; test, on the test spawns (scored once, read by no selection); epochs to a threshold: the "
+            f"first epoch whose best training score so far reaches it, median over the runs that did.\n\n"
+            + "\n".join(lines) + "\n")
 
 
 def to_csv(rows: list[dict]) -> str:
@@ -471,7 +595,7 @@ def runs_from_mlflow(client, out: Path, parent: str | None = None, experiment: s
                 for art in ("history.jsonl", ".hydra", "summary.json", "best_genome.json"):
                     client.download_artifacts(r.info.run_id, art, str(local))
                 for a in client.list_artifacts(r.info.run_id):
-                    if a.path.startswith("heldout_"):
+                    if a.path == TEST_FILE:
                         client.download_artifacts(r.info.run_id, a.path, str(local))
             except Exception:
                 continue  # a run that logged no history (crashed before its first epoch)
@@ -531,7 +655,11 @@ def write_report(runs: list[RunData], out: Path, client=None, parent: str | None
     out.mkdir(parents=True, exist_ok=True)
     groups = pipelines(runs)
     makers = {"best_fitness": fig_best_fitness, "population": fig_population, "network_size": fig_network_size,
-              "heldout": fig_heldout}
+              "test": fig_test}
+    sampled = is_sampled_sweep(runs)
+    if sampled:  # one pipeline of trials, and the trials figure
+        groups = {"trials": [r for g in groups.values() for r in g]}
+        makers["trials"] = lambda _groups: fig_trials(runs)
     figures, paths = {}, []
     for name, make in makers.items():
         fig = make(groups)
@@ -548,6 +676,9 @@ def write_report(runs: list[RunData], out: Path, client=None, parent: str | None
     (out / "comparison.csv").write_text(to_csv(rows))
     (out / "runs.csv").write_text(to_csv(run_rows(groups)))
     paths += [md, out / "comparison.csv", out / "runs.csv"]
+    if sampled:
+        (out / "trials.csv").write_text(to_csv(trial_rows(runs)))
+        paths.append(out / "trials.csv")
     target = None
     if client is not None:
         target = log_report(client, runs, figures, [p for p in paths if p.suffix != ".png"], parent)
@@ -564,7 +695,10 @@ def main(argv: list[str] | None = None) -> None:
         if sources != 1:
             raise ConfigError(f"source: expected run / sweep directories, parent=RUN_ID or experiment=NAME (one "
                               f"of them); {USAGE}")
-        n, use_mlflow = own["eval_seeds"], own["mlflow"]
+        use_mlflow = own["mlflow"]
+        from swarmlab.run.spawns import spawn_set
+
+        test = None if own.get("test") is None else spawn_set(own["test"], "test")
         if own.get("out"):
             out = Path(own["out"])
         elif len(dirs) == 1 and not (Path(dirs[0]) / "history.jsonl").is_file():
@@ -579,7 +713,7 @@ def main(argv: list[str] | None = None) -> None:
         else:
             client = _client(own.get("tracking_uri"))
             runs = runs_from_mlflow(client, out, own.get("parent"), own.get("experiment"))
-        fill_heldout(runs, n)
+        fill_test(runs, test)
         report = write_report(runs, out, client if use_mlflow else None, own.get("parent"))
     print(markdown(report["rows"]).split("\n\n", 1)[1], end="")
     where = f" (logged to MLflow run {report['mlflow_run']})" if report["mlflow_run"] else ""

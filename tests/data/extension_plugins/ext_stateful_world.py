@@ -1,6 +1,6 @@
 """Test plugin (stateful world): a ring of radius 2 at spawn; collide counts the ticks of its
 episode in its own state and projects every body onto the circle of radius 1 + 1 / t."""
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -14,7 +14,6 @@ class CountingRingConfig:
     name: str = "counting_ring"
     n_agents: int = 8
     ticks: int = 60
-    spawn_seeds: list[int] = field(default_factory=lambda: [0])
 
 
 @worlds.register("counting_ring", CountingRingConfig)
@@ -24,7 +23,7 @@ class CountingRing(World):
 
     def __init__(self, cfg, **_):
         self.cfg = cfg
-        self.n_agents, self.ticks, self.radius, self.spawn_seeds = cfg.n_agents, cfg.ticks, 0.075, cfg.spawn_seeds
+        self.n_agents, self.ticks, self.radius = cfg.n_agents, cfg.ticks, 0.075
 
     def spawn(self, seeds):
         phi = np.linspace(0, 2 * np.pi, self.n_agents, endpoint=False) + 0.1 * np.arange(len(seeds))[:, None]
