@@ -8,7 +8,7 @@ SQLite store. The process wall is the time from launching the command to its exi
 `/usr/bin/time` reports); the run wall is `wall_seconds` of the run's summary.json.
 The compute column does not depend on where a version starts its clock: the epochs'
 ask / evaluate / tell seconds (history.jsonl `epoch_seconds`) plus held-out scoring
-(heldout_<n>.json `wall_seconds`); what the run wall holds beyond it is waiting (the
+(test.json `wall_seconds`); what the run wall holds beyond it is waiting (the
 tracking store) and the checkpoints.
 Cold: a fresh SWARMLAB_CACHE_DIR per repeat (no kernel module, no numba machine code);
 warm: one cache directory primed by an unmeasured run. `--base DIR` times a second
@@ -45,8 +45,9 @@ def run_once(root: Path, cache: Path, overrides: list[str]) -> tuple[float, floa
         (summary,) = Path(d).glob("outputs/runs/*/*/summary.json")
         lines = (summary.parent / "history.jsonl").read_text().splitlines()
         compute = sum(json.loads(ln)["epoch_seconds"] for ln in lines if ln.strip())
-        for heldout in summary.parent.glob("heldout_*.json"):
-            compute += float(json.loads(heldout.read_text())["wall_seconds"])
+        test = summary.parent / "test.json"
+        if test.is_file():
+            compute += float(json.loads(test.read_text())["wall_seconds"])
         return wall, float(json.loads(summary.read_text())["wall_seconds"]), compute
 
 

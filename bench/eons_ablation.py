@@ -34,25 +34,24 @@ BUDGET = 30_000  # 3 x (100 candidates x 1 spawn x 100 epochs)
 
 RESTART = ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"]
 RESTART3 = ["experiment=ablation_rate3", *RESTART[1:]]
+RACE = [*RESTART, "spawns.validation=2000..2008", "spawns.validate_top=10", "spawns.race=true"]
 VARIANTS: dict[str, list[str]] = {
     "paper": ["experiment=paper_snn"],
     "paper_rate3": ["experiment=ablation_rate3"],
     # restarts alone (the first snn_robust)
     "restart20": ["experiment=paper_snn", "optimizer.restart_patience=20", "optimizer.restart_min_delta=1e-3"],
     "restart20_rate3": RESTART3,
-    # restarts + racing the 10 best on 4 or 9 more spawns, drawn afresh each epoch or fixed
-    "race10x4": [*RESTART, "race_top=10", "race_spawns=4"],
-    "race10x9": [*RESTART, "race_top=10", "race_spawns=9"],
-    "race10x9fixed": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true"],
+    # restarts + racing the 10 best on the 9 validation spawns 2000..2008 (the recorded results of
+    # race10x4, race10x9 and the race10x9fixed* variants drew their racing spawns from 1000..1999
+    # per seed, a mechanism racing no longer has)
+    "race10x9fixed": [*RACE],
     # + parameter steps instead of redraws, and restarts only below 1e-4 of progress in 20 epochs
-    "race10x9fixed_polish": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true",
-                             "optimizer.param_step=0.02", "optimizer.restart_min_delta=1e-4"],
+    "race10x9fixed_polish": [*RACE, "optimizer.param_step=0.02", "optimizer.restart_min_delta=1e-4"],
     # racing only networks that already score 0.95 on spawn 0
-    "race10x9fixed_min95": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95"],
+    "race10x9fixed_min95": [*RACE, "spawns.validate_min=0.95"],
     # + a population that already scores 0.95 is refined, never restarted
-    "race10x9fixed_min95_refine": [*RESTART, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.95",
-                                   "optimizer.restart_below=0.95"],
-    "race10x9fixed_min90_rate3": [*RESTART3, "race_top=10", "race_spawns=9", "race_fixed=true", "race_min=0.90"],
+    "race10x9fixed_min95_refine": [*RACE, "spawns.validate_min=0.95", "optimizer.restart_below=0.95"],
+    "race10x9fixed_min90_rate3": [*RESTART3, *RACE[len(RESTART):], "spawns.validate_min=0.90"],
     "robust": ["experiment=snn_robust"],  # = race10x9fixed_min95_refine
     "robust_rate3": ["experiment=snn_robust_rate3"],  # = race10x9fixed_min90_rate3
 }
@@ -75,10 +74,12 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
         check_compatible,
         component_configs,
         compose,
+        spawns_of,
     )
     from swarmlab.run.spawns import max_epoch_episodes, score_epoch
 
-    cfg = compose([*overrides, f"seed={seed}", "logger=none", f"evaluator.threads={threads}"])
+    cfg = compose([*overrides, f"seed={seed}", "~reporter.mlflow", f"evaluator.threads={threads}"])
+    sets = spawns_of(cfg)
     configs = component_configs(cfg)
     check_compatible(configs)
     episode = build_episode(configs)
@@ -90,9 +91,9 @@ def run_one(overrides: list[str], seed: int, budget: int, target: float, full: b
     t0 = time.perf_counter()
     while epoch < int(cfg.epochs):
         genomes = opt.ask()
-        if episodes + max_epoch_episodes(cfg, len(genomes)) > budget:  # as max_episodes in a run
+        if episodes + max_epoch_episodes(sets, len(genomes)) > budget:  # as max_episodes in a run
             break
-        scored = score_epoch(evaluator, episode, genomes, cfg, epoch)
+        scored = score_epoch(evaluator, episode, genomes, sets, epoch, seed)
         opt.tell(genomes, scored.fitness)
         episodes += scored.episodes
         epoch += 1

@@ -6,6 +6,7 @@ defaults:
   - snn_robust
   - override /decoder: rate3
 
-race_min: 0.90
+spawns:
+  validate_min: 0.90
 tags:
   experiment: snn_robust_rate3

@@ -7,10 +7,13 @@ The loop is ask -> evaluate -> tell -> report; every side effect is a reporter
 (`swarmlab.components.reporters`: history, progress, checkpoint, test, figures, animation,
 mlflow, and plugins'). Outputs in the run directory (Hydra's output directory under outputs/):
   .hydra/config.yaml   resolved config (written by Hydra)
-  history.jsonl        one line per epoch: best / mean / min / max, every fitness (on the epoch's
-                       spawns; with racing also raced / raced_best), times
-  best_genome.json     the best controller found so far
+  history.jsonl        one line per epoch, every score named by its set: train/best, train/mean,
+                       train/min, train/max, train/best_so_far, train/fitness (every candidate);
+                       with a validation set validation/scored, validation/best, validation/best_so_far;
+                       episodes, times
+  best_genome.json     the run's best (`Best`) so far
   checkpoint.pkl       the run's state, for resume (`swarmlab.run.checkpoints`)
+  test.json            the run's best on the test spawns (the `test` reporter)
   summary.json         written last, only when the run ends normally
 
 What running again in a used directory means (finished: refused; interrupted: resumed;
@@ -324,9 +327,11 @@ class Experiment:
         """summary.json: the run's best with the score of each set (the test score is the `test`
         reporter's), the spawn sets, and the objective a sweeper reads (`objective`)."""
         best = self.best.record()
+        if self.best.genome is None:  # no candidate reached spawns.validate_min: the optimiser's best
+            best.update(selected_on="train", train=float(self.optimizer.best[1]), epoch=self.epoch)
         name = self.settings.objective
         if name == "auto":
-            name = self.best.selected_on
+            name = best["selected_on"]
         if name == "validation" and best["validation"] is None:
             name = "train"  # no validation set (or nothing reached validate_min): the training score
         return {

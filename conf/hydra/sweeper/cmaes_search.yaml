@@ -1,7 +1,8 @@
 # Optuna search over CMA-ES settings (hydra-optuna-sweeper; `pip install -e ".[optuna]"`):
 #   python -m swarmlab -m hydra/sweeper=cmaes_search epochs=50
 # Each trial is one run (a child MLflow run of the sweep's parent); Optuna maximises the
-# run's best fitness, which the task returns.
+# run's `objective` (auto: its best's validation score where it has spawns.validation, else its
+# training score; never a test score), which the task returns. The parent run holds the study.
 defaults:
   - optuna
   - _self_

@@ -1,7 +1,8 @@
 # Optuna search over a few EONS settings (hydra-optuna-sweeper; `pip install -e ".[optuna]"`):
 #   python -m swarmlab -m experiment=paper_snn epochs=50 hydra/sweeper=eons_search
 # Each trial is one run (a child MLflow run of the sweep's parent); Optuna maximises the
-# run's best fitness, which the task returns. Add `hydra.sweeper.n_trials=...` to change the budget.
+# run's `objective` (auto: its best's validation score where it has spawns.validation, else its
+# training score; never a test score), which the task returns. The parent run holds the study. Add `hydra.sweeper.n_trials=...` to change the budget.
 defaults:
   - optuna
   - _self_
