@@ -40,7 +40,7 @@ hydra:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${controller.name}_${optimizer.name}_s${seed}
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}_${swarmlab_dirname:${hydra.job.override_dirname}}  # swarmlab.run.terminal.job_dirname
   help:
     app_name: swarmlab
     header: |-

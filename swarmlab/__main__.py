@@ -13,6 +13,9 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from swarmlab.core.errors import ConfigError, one_line
+from swarmlab.run.terminal import register_resolvers
+
+register_resolvers()  # at import too: a launcher's worker resolves its job's folder after importing the task
 
 # Hydra's own flags that take no overrides to validate (help, completion, info)
 PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--shell-completion", "-sc")
@@ -277,6 +280,7 @@ def main(argv: list[str] | None = None) -> None:
     import hydra
 
     argv = sys.argv[1:] if argv is None else argv
+    register_resolvers()  # the --help template's list of groups, sweep jobs' folder names
     try:
         from swarmlab.core.paths import conf_dir
         from swarmlab.core.registry import load_components
@@ -286,9 +290,6 @@ def main(argv: list[str] | None = None) -> None:
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))
-    from swarmlab.run.terminal import register_resolvers
-
-    register_resolvers()  # the --help template's list of groups
     sys.argv = [sys.argv[0], *argv]
     hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 # overrides whose key starts with one of these leave the result unchanged
-NEUTRAL = ("seed", "experiment", "hydra", "progress", "figures", "verbose", "animate", "resume",
+NEUTRAL = ("seed", "experiment", "hydra", "progress", "figures", "verbose", "animate", "resume", "objective",
            "checkpoint_every", "reporter", "evaluator", "tags")
 
 

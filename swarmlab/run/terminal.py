@@ -40,10 +40,29 @@ def groups_help() -> str:
     return "\n".join(lines)
 
 
+JOB_DIRNAME_MAX = 120
+
+
+def job_dirname(override_dirname: str) -> str:
+    """A sweep job's folder name from its overrides (`hydra.sweep.subdir`): path separators and
+    Hydra's escapes made plain, so a value such as a path does not nest folders, and at most
+    JOB_DIRNAME_MAX characters (a longer name keeps its start and a hash of the whole): the
+    swept values of a sampling sweeper, 17 digits each, passed the file system's 255."""
+    import hashlib
+
+    name = str(override_dirname).replace("\\", "").replace("/", "_")
+    if len(name) > JOB_DIRNAME_MAX:
+        name = name[:JOB_DIRNAME_MAX - 7] + "~" + hashlib.sha1(str(override_dirname).encode()).hexdigest()[:6]
+    return name
+
+
 def register_resolvers() -> None:
+    """The resolvers swarmlab's config uses; in every process that resolves it (the main process,
+    and the launcher's workers through the import of `swarmlab.__main__`)."""
     from omegaconf import OmegaConf
 
     OmegaConf.register_new_resolver("swarmlab_groups", groups_help, replace=True)
+    OmegaConf.register_new_resolver("swarmlab_dirname", job_dirname, replace=True)
 
 
 def quiet(verbose: bool) -> None:
