@@ -43,3 +43,19 @@ def caspyan_episode(ep, net, pre: int, seed: int = 0) -> tuple[float, float]:
         fitness.tick(fit_p, x, y, hx, hy, n, series[t])
     elapsed = time.process_time() - t0
     return 1000 * elapsed, float(ep.fitness.reduce(series[None])[0])
+
+
+def tournament_sorted_list(score, rng, k: int, best_net_factor: float) -> int:
+    """EONS's tournament as first written: a fresh pool and a sorted member list per pick."""
+    n = len(score)
+    k = max(1, min(int(k), n))
+    pool = list(range(n))
+    u = rng.random(k)
+    for i in range(k):
+        j = i + min(int(u[i] * (n - i)), n - i - 1)
+        pool[i], pool[j] = pool[j], pool[i]
+    members = sorted(pool[:k], key=lambda m: (-score[m], m))
+    for m in members[:-1]:
+        if rng.random() < best_net_factor:
+            return m
+    return members[-1]

@@ -17,6 +17,7 @@ from swarmlab.components.optimizers.eons import (
     random_network,
     scores,
     tournament,
+    Tournaments,
 )
 from swarmlab.snn.network import CaspianParams, Network
 
@@ -219,6 +220,26 @@ def test_tournament_follows_its_definition():
     assert abs(wins - draws * p) <= 5 * math.sqrt(draws * p * (1 - p))
     picks = [tournament(score, rng, k, 1.0) for _ in range(2000)]  # factor 1: the best member
     assert min(picks) >= k - 1  # the best of k distinct members is at least the k-th worst
+
+
+def test_tournaments_draw_what_the_sorted_list_drew():
+    """The compiled picks choose the same parents and leave the generator in the same state."""
+    from oracles import tournament_sorted_list
+
+    gen = np.random.default_rng(3)
+    for case in range(60):
+        n = int(gen.integers(1, 400))
+        score = np.round(gen.normal(size=n), int(gen.integers(0, 3)))  # rounding makes ties
+        score[gen.random(n) < 0.05] = -np.inf
+        k = int(gen.integers(1, n + 3))
+        f = float(gen.choice([0.0, 0.3, 0.9, 1.0]))
+        a, b = new_generator(case), new_generator(case)
+        select = Tournaments(score, k, f)
+        got = [select.pick(a) for _ in range(50)]
+        want = [tournament_sorted_list(score.tolist(), b, k, f) for _ in range(50)]
+        assert got == want, (case, n, k, f)
+        assert a.random() == b.random()
+        assert tournament(score, a, k, f) == tournament_sorted_list(score.tolist(), b, k, f)
 
 
 def test_elites_unchanged_and_newcomers_counted():

@@ -21,14 +21,17 @@ The operators are module-level functions taking the generator explicitly:
 from __future__ import annotations
 
 import copy as _copy
+import gc
 import math
 from bisect import bisect_right
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import accumulate
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from swarmlab.core.contracts import Optimizer
 from swarmlab.core.errors import check
@@ -53,6 +56,7 @@ __all__ = [
     "random_network",
     "scores",
     "tournament",
+    "Tournaments",
 ]
 
 # position of each property in Network.nodes / Network.edges values
@@ -428,19 +432,61 @@ def tournament(score: np.ndarray, rng: np.random.Generator, k: int, best_net_fac
 
     Members are sorted by score (best first, ties by population order); the i-th is taken with
     probability best_net_factor, else the next is tried; the last if none was taken.
+    One pick of `Tournaments`, which an epoch builds once for all its picks.
     """
-    n = len(score)
-    k = max(1, min(int(k), n))
-    pool = list(range(n))
-    u = rng.random(k)
-    for i in range(k):  # partial Fisher-Yates: the first k of pool are the members
+    return Tournaments(score, k, best_net_factor).pick(rng)
+
+
+@njit(cache=True, nogil=True)
+def _member_rank(u: np.ndarray, rank: np.ndarray, pool: np.ndarray, g: int) -> int:
+    """The g-th best rank among the members that the draws u choose from pool.
+
+    Partial Fisher-Yates: swap i with i + floor(u[i] * (n - i)), so the first len(u) entries of
+    pool are the members; the swaps are undone afterwards, which leaves pool as it came
+    (0..n-1) for the next pick at O(k) rather than O(n).
+    """
+    n, k = pool.shape[0], u.shape[0]
+    swapped = np.empty(k, np.int64)
+    for i in range(k):
         j = i + min(int(u[i] * (n - i)), n - i - 1)
+        swapped[i] = j
         pool[i], pool[j] = pool[j], pool[i]
-    members = sorted(pool[:k], key=lambda m: (-score[m], m))
-    for m in members[:-1]:
-        if rng.random() < best_net_factor:
-            return m
-    return members[-1]
+    ranks = np.empty(k, np.int64)
+    for i in range(k):
+        ranks[i] = rank[pool[i]]
+    for i in range(k - 1, -1, -1):
+        j = swapped[i]
+        pool[i], pool[j] = pool[j], pool[i]
+    if g == 0:  # the usual case: best_net_factor takes the best member
+        return ranks.min()
+    return np.sort(ranks)[g]
+
+
+class Tournaments:
+    """The tournaments of one epoch's scores: members ranked once, each pick O(k) compiled.
+
+    A pick draws exactly what one sorted-list tournament draws, in the same order: k uniforms
+    for the members, then one uniform per member tried (at most k - 1), so a seed gives the same
+    parents as the list-per-pick version it replaced, at O(P log P + picks * k) instead of
+    O(picks * P) Python steps.
+    """
+
+    def __init__(self, score, k: int, best_net_factor: float):
+        score = np.asarray(score, dtype=float)
+        n = len(score)
+        self.k = max(1, min(int(k), n))
+        self.factor = best_net_factor
+        self.order = ranking(score)  # rank -> index: best first, ties by population order
+        self.rank = np.empty(n, np.int64)
+        self.rank[self.order] = np.arange(n)
+        self.pool = np.arange(n, dtype=np.int64)
+
+    def pick(self, rng: np.random.Generator) -> int:
+        u = rng.random(self.k)
+        g = 0  # the member taken: the first try whose draw is below the factor, else the last
+        while g < self.k - 1 and not rng.random() < self.factor:
+            g += 1
+        return int(self.order[_member_rank(u, self.rank, self.pool, g)])
 
 
 def structure_key(net: Network) -> tuple:
@@ -468,9 +514,32 @@ def tournament_size(cfg: EONSConfig, n: int) -> int:
     return max(1, min(n, round_half_up(cfg.tournament_size_factor * n)))
 
 
+@contextmanager
+def _collector_paused():
+    """Python's cycle collector off while a population is built, back as it was after.
+
+    A generation is P networks of small dicts and lists, none in a cycle; with the collector on,
+    every few hundred of them made it walk every container the process holds, which at
+    P = 10,000 was half of next_population's time (bench/bench_eons.py).
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def next_population(networks: list[Network], score: np.ndarray, rng: np.random.Generator, cfg: EONSConfig,
                     template: Network, params: CaspianParams | None = None) -> list[Network]:
     """The next generation: elites, then random newcomers, then offspring (drawn in that order)."""
+    with _collector_paused():
+        return _next_population(networks, score, rng, cfg, template, params)
+
+
+def _next_population(networks: list[Network], score: np.ndarray, rng: np.random.Generator, cfg: EONSConfig,
+                     template: Network, params: CaspianParams | None) -> list[Network]:
     P = cfg.population_size
     score = np.asarray(score, dtype=float)
     order = ranking(score)
@@ -491,16 +560,17 @@ def next_population(networks: list[Network], score: np.ndarray, rng: np.random.G
     newcomers = [random_network(template, rng, cfg, params) for _ in range(n_new)]
     n_fill = P - n_elite - n_new
     k = tournament_size(cfg, len(networks))
-    sc = (shared_scores(networks, score, cfg.share_exponent) if cfg.share_exponent else score).tolist()
+    sc = shared_scores(networks, score, cfg.share_exponent) if cfg.share_exponent else score
+    select = Tournaments(sc, k, cfg.tournament_best_net_factor)
     offspring: list[Network] = []
     while len(offspring) < n_fill:
-        ia = tournament(sc, rng, k, cfg.tournament_best_net_factor)
-        ib = tournament(sc, rng, k, cfg.tournament_best_net_factor)
+        ia = select.pick(rng)
+        ib = select.pick(rng)
         if cfg.distinct_parents and len(networks) > 1:
             for _ in range(k):
                 if ib != ia:
                     break
-                ib = tournament(sc, rng, k, cfg.tournament_best_net_factor)
+                ib = select.pick(rng)
         a, b = networks[ia], networks[ib]
         if rng.random() < cfg.crossover_rate:
             children = list(crossover(a, b, rng, cfg.crossover))
