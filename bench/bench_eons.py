@@ -3,8 +3,8 @@
     python bench/bench_eons.py [--sizes 100 3200 10000] [--repeats 3] [--sample 200]
 
 For each population size P: seconds of one `next_population` (elites, newcomers, tournaments,
-crossover, mutation) with the compiled tournaments, and with the sorted-list tournament it
-replaced (tests/oracles.py, patched in for the measurement), in alternating rounds of one
+crossover, mutation) as it is, and as it was: the sorted-list tournament (tests/oracles.py,
+patched in for the measurement) with Python's cycle collector on, in alternating rounds of one
 process, the minimum of --repeats each; both must build the same networks. Beside them, the
 epoch's simulation on one core: one `experiment=paper_snn` episode per network (spawn 0, the
 training setting), timed on --sample networks of the population and scaled to P. All figures
@@ -57,8 +57,9 @@ def epoch_s(cfg, template, nets, score, sorted_list: bool) -> tuple[float, list]
         eons.Tournaments = SortedList
     try:
         rng = eons.new_generator(1)
+        build = eons._next_population if sorted_list else eons.next_population  # before: the collector on
         t = time.process_time()
-        nxt = eons.next_population(nets, score, rng, cfg, template)
+        nxt = build(nets, score, rng, cfg, template, None)
         return time.process_time() - t, nxt
     finally:
         eons.Tournaments = compiled
@@ -88,7 +89,7 @@ def main() -> None:
     epoch_s(cfg0, template0, nets0, score0, False)  # compile the tournament kernel
     print("EONS next_population, CPU s (min of %d, alternating); simulation: one paper_snn episode per network, "
           "1 core, scaled from %d networks" % (args.repeats, args.sample))
-    print(f"{'P':>7}{'sorted list s':>15}{'compiled s':>12}{'ratio':>8}{'simulation s':>14}"
+    print(f"{'P':>7}{'before s':>15}{'now s':>12}{'ratio':>8}{'simulation s':>14}"
           f"{'EONS / sim before':>19}{'EONS / sim now':>16}")
     for P in args.sizes:
         cfg, template, nets, score = population(P)

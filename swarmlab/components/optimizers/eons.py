@@ -438,12 +438,13 @@ def tournament(score: np.ndarray, rng: np.random.Generator, k: int, best_net_fac
 
 
 @njit(cache=True, nogil=True)
-def _member_rank(u: np.ndarray, rank: np.ndarray, pool: np.ndarray, g: int) -> int:
-    """The g-th best rank among the members that the draws u choose from pool.
+def _member_rank(u: np.ndarray, rank: np.ndarray, pool: np.ndarray, taken: np.ndarray, g: int) -> int:
+    """The g-th best rank (0: the best) among the members that the draws u choose from pool.
 
     Partial Fisher-Yates: swap i with i + floor(u[i] * (n - i)), so the first len(u) entries of
     pool are the members; the swaps are undone afterwards, which leaves pool as it came
-    (0..n-1) for the next pick at O(k) rather than O(n).
+    (0..n-1) for the next pick at O(k) rather than O(n). The g-th best is found by marking the
+    members' ranks in taken and counting from rank 0: about g * n / k steps, no sort.
     """
     n, k = pool.shape[0], u.shape[0]
     swapped = np.empty(k, np.int64)
@@ -451,15 +452,25 @@ def _member_rank(u: np.ndarray, rank: np.ndarray, pool: np.ndarray, g: int) -> i
         j = i + min(int(u[i] * (n - i)), n - i - 1)
         swapped[i] = j
         pool[i], pool[j] = pool[j], pool[i]
-    ranks = np.empty(k, np.int64)
+    best = n
     for i in range(k):
-        ranks[i] = rank[pool[i]]
+        r = rank[pool[i]]
+        best = min(best, r)
+        taken[r] = True
+    found = best
+    if g > 0:
+        seen = 0
+        for r in range(best, n):
+            if taken[r]:
+                if seen == g:
+                    found = r
+                    break
+                seen += 1
     for i in range(k - 1, -1, -1):
+        taken[rank[pool[i]]] = False
         j = swapped[i]
         pool[i], pool[j] = pool[j], pool[i]
-    if g == 0:  # the usual case: best_net_factor takes the best member
-        return ranks.min()
-    return np.sort(ranks)[g]
+    return found
 
 
 class Tournaments:
@@ -480,13 +491,14 @@ class Tournaments:
         self.rank = np.empty(n, np.int64)
         self.rank[self.order] = np.arange(n)
         self.pool = np.arange(n, dtype=np.int64)
+        self.taken = np.zeros(n, np.bool_)
 
     def pick(self, rng: np.random.Generator) -> int:
         u = rng.random(self.k)
         g = 0  # the member taken: the first try whose draw is below the factor, else the last
         while g < self.k - 1 and not rng.random() < self.factor:
             g += 1
-        return int(self.order[_member_rank(u, self.rank, self.pool, g)])
+        return int(self.order[_member_rank(u, self.rank, self.pool, self.taken, g)])
 
 
 def structure_key(net: Network) -> tuple:
