@@ -245,3 +245,27 @@ def test_near_pairs_list_every_close_pair_in_order_or_say_they_do_not_fit():
     assert count == len(want) > 4 * n
     assert list(zip(pair_i[:count].tolist(), pair_j[:count].tolist())) == want
     assert near(len(want) // 2)[0] == -1
+
+
+def test_large_swarms_are_numbered_along_the_plane():
+    """From GRID_MIN_AGENTS agents on, spawn numbers the drawn agents in Z-order of their cells:
+    the same poses, another numbering, neighbours near in memory; smaller swarms keep the draws'."""
+    for n in (grid.GRID_MIN_AGENTS - 1, grid.GRID_MIN_AGENTS, 2000):
+        cfg = WorldConfig(n_agents=n, arena_size=1.2 * math.sqrt(n / 10))
+        pos, heading = PlaneWorld(cfg).spawn([3, 4])
+        for k, seed in enumerate((3, 4)):
+            drawn, drawn_heading = world.spawn_square(seed, n, cfg.arena_size, cfg.agent_radius, cfg.spawn_max_tries)
+            if n < grid.GRID_MIN_AGENTS:
+                assert np.array_equal(pos[k], drawn) and np.array_equal(heading[k], drawn_heading)
+                continue
+            order = np.lexsort((drawn[:, 1], drawn[:, 0]))
+            again = np.lexsort((pos[k][:, 1], pos[k][:, 0]))
+            assert np.array_equal(pos[k][again], drawn[order])  # the same poses, each once
+            assert np.array_equal(heading[k][again], drawn_heading[order])
+            if n == 2000:  # consecutive agents are near: far nearer than in the order drawn
+                step = np.linalg.norm(np.diff(pos[k], axis=0), axis=1)
+                drawn_step = np.linalg.norm(np.diff(drawn, axis=0), axis=1)
+                assert np.median(step) < 0.2 * np.median(drawn_step)
+    c = grid.cell_order(np.array([[0.0, 0.0], [1.5, 0.2], [0.2, 1.5], [1.6, 1.7], [0.1, 0.1]]), 1.0)
+    assert c.tolist() == [0, 4, 1, 2, 3]  # cells (0,0) (0,0) (1,0) (0,1) (1,1), ties by index
+    assert grid.cell_order(np.zeros((4, 2)), 0.0).tolist() == [0, 1, 2, 3]

@@ -41,6 +41,30 @@ def cell_size(reach: float) -> float:
     return reach * (1.0 + _SLACK) + 1e-12
 
 
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """The low 32 bits of v moved to the even bit positions (v's bit i to bit 2 i)."""
+    v = v.astype(np.uint64) & np.uint64(0xFFFFFFFF)
+    for shift, mask in ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
+                        (2, 0x3333333333333333), (1, 0x5555555555555555)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def cell_order(pos: np.ndarray, h: float) -> np.ndarray:
+    """Agent indices along a Z-order curve over cells of side h (ties by index).
+
+    Agents numbered in this order lie near their neighbours in memory at every scale, so the
+    per-agent arrays a tick gathers from (positions, headings, readings) stay in cache; at
+    N = 100,000 agents in the order they were drawn cost about 1.3x more per agent-tick
+    (bench/RESULTS.md).
+    """
+    low = pos.min(axis=0)
+    h = max(float(h), float((pos.max(axis=0) - low).max()) / 2**20, 1e-300)  # at most 2**20 cells a side
+    c = np.floor((pos - low) / h).astype(np.int64)
+    key = _spread_bits(c[:, 0]) | (_spread_bits(c[:, 1]) << np.uint64(1))
+    return np.argsort(key, kind="stable")
+
+
 @njit(cache=True, inline="always")
 def bucket(cx, cy, ms):
     return (cy * ms[1] + cx) & ms[0]

@@ -3,7 +3,9 @@
 Choices where the paper is silent (see docs/semantics.md):
 - Spawn: positions uniform in the W x W square centred on the origin, headings
   uniform in [0, 2 pi); an agent overlapping an earlier one (distance <= 2r) is
-  redrawn, so the result depends only on the spawn seed.
+  redrawn, so the result depends only on the spawn seed. From GRID_MIN_AGENTS agents on, the
+  agents are then numbered along a Z-order curve of the plane (`grid.cell_order`), which
+  changes no position, only which agent is which, and keeps neighbours near in memory.
 - Collisions: inelastic; every overlapping pair is pushed apart symmetrically (each
   disc by half the overlap) along the line of centres, no velocity change. All pairs
   are resolved from the same positions (a Jacobi pass, independent of agent order),
@@ -20,7 +22,7 @@ from numba import njit
 from swarmlab.core.borrow import NOALIAS, borrow
 from swarmlab.core.contracts import World
 from swarmlab.core.errors import ConfigError, check, check_finite, is_number
-from swarmlab.components.grid import GRID_MIN_AGENTS, build, cell_size, new_grid, row_slices
+from swarmlab.components.grid import GRID_MIN_AGENTS, build, cell_order, cell_size, new_grid, row_slices
 from swarmlab.core.registry import worlds
 
 
@@ -87,6 +89,9 @@ class PlaneWorld(World):
         heading = np.empty((len(seeds), n))
         for k, seed in enumerate(seeds):
             pos[k], heading[k] = spawn_square(seed, n, self.cfg.arena_size, self.cfg.agent_radius, self.cfg.spawn_max_tries)
+            if n >= GRID_MIN_AGENTS:  # a swarm on the grid: agents numbered along the plane (see cell_order)
+                order = cell_order(pos[k], cell_size(2.0 * self.cfg.agent_radius))
+                pos[k], heading[k] = pos[k][order], heading[k][order]
         return pos, heading
 
 
