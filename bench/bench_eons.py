@@ -87,8 +87,8 @@ def main() -> None:
 
     cfg0, template0, nets0, score0 = population(20)
     epoch_s(cfg0, template0, nets0, score0, False)  # compile the tournament kernel
-    print("EONS next_population, CPU s (min of %d, alternating); simulation: one paper_snn episode per network, "
-          "1 core, scaled from %d networks" % (args.repeats, args.sample))
+    print(f"EONS next_population, CPU s (min of {args.repeats}, alternating); simulation: one paper_snn episode "
+          f"per network, 1 core, scaled from {args.sample} networks")
     print(f"{'P':>7}{'before s':>15}{'now s':>12}{'ratio':>8}{'simulation s':>14}"
           f"{'EONS / sim before':>19}{'EONS / sim now':>16}")
     for P in args.sizes:

@@ -55,7 +55,7 @@ def cell_order(pos: np.ndarray, h: float) -> np.ndarray:
 
     Agents numbered in this order lie near their neighbours in memory at every scale, so the
     per-agent arrays a tick gathers from (positions, headings, readings) stay in cache; at
-    N = 100,000 agents in the order they were drawn cost about 1.3x more per agent-tick
+    N = 100,000 agents in the order they were drawn cost about 1.5x more per agent-tick
     (bench/RESULTS.md).
     """
     low = pos.min(axis=0)
