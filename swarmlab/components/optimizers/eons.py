@@ -334,7 +334,8 @@ def mutate(net: Network, rng: np.random.Generator, cfg: EONSConfig,
     Input and output neurons are never deleted, but their properties are redrawn like any other.
     """
     params = params or net.params
-    kind = _weighted(rng, MUTATIONS, [getattr(cfg, f"{m}_rate") for m in MUTATIONS])
+    kind = _weighted(rng, MUTATIONS, [cfg.add_node_rate, cfg.delete_node_rate, cfg.add_edge_rate,  # MUTATIONS'
+                                      cfg.delete_edge_rate, cfg.node_param_rate, cfg.edge_param_rate])  # order
     if kind == "add_node":
         nr = params.node_ranges()
         net.add_node(*(_randint(rng, *nr[p]) for p in NODE_PROPS))
