@@ -486,6 +486,8 @@ class Tournaments:
     def __init__(self, score, k: int, best_net_factor: float):
         score = np.asarray(score, dtype=float)
         n = len(score)
+        if n == 0:  # the compiled pick does not check its indices
+            raise ValueError("tournament: no networks to choose from")
         self.k = max(1, min(int(k), n))
         self.factor = best_net_factor
         self.order = ranking(score)  # rank -> index: best first, ties by population order
