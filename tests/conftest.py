@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # the paper's settings) and the tests' own data (outputs of the real Caspian simulator)
 DATA = ROOT / "swarmlab" / "data"
 TEST_DATA = ROOT / "tests" / "data"
-# the tiny settings of conf/experiment/smoke.yaml (one epoch of a 60-tick episode, no held-out
+# the tiny settings of conf/experiment/smoke.yaml (one epoch of a 60-tick episode, no test
 # scoring, figures, progress bar or tracking): a test names again only the values it needs
 SMOKE = ["experiment=smoke"]
 

@@ -97,11 +97,40 @@ def _call(main, argv, capsys):
 CLI = [
     # top level
     ("epochs=0", "epochs", None, False),
-    ("race_top=-1", "race_top", None, False),
-    ("race_fixed=maybe", "race_fixed", None, False),
-    ("race_min=nan", "race_min", None, False),
-    ("race_spawns=-2", "race_spawns", None, False),
-    ("race_spawns=999 spawns_per_epoch=2 race_top=2", "race_spawns", None, False),
+    ("patience=-1", "patience", None, False),
+    ("objective=test", "objective", None, False),
+    ("objective=best", "objective", None, False),
+    # the spawn sets
+    ("spawns.validate_top=0", "spawns.validate_top", None, False),
+    ("spawns.validate_top=-1", "spawns.validate_top", None, False),
+    ("spawns.race=maybe", "spawns.race", None, False),
+    ("spawns.race=true", "spawns.race", None, False),  # no validation set to race on
+    ("spawns.validate_min=nan", "spawns.validate_min", None, False),
+    ("spawns.per_epoch=-2", "spawns.per_epoch", None, False),
+    ("spawns.per_epoch=1001", "spawns.per_epoch", None, False),  # more than the pool holds
+    ("spawns.per_epoch=4 spawns.train_pool=[0,1,2,3]", "spawns.per_epoch", None, False),  # the pool outside train
+    ("spawns.train=[]", "spawns.train", None, False),
+    ("spawns.train=[-1]", "spawns.train", None, False),
+    ("spawns.train=[a]", "spawns.train", None, False),
+    ("spawns.train=[1,1]", "spawns.train", None, False),
+    ("spawns.train=5..2", "spawns.train", None, False),
+    ("spawns.train=0...2", "spawns.train", None, False),
+    ("spawns.validation=abc", "spawns.validation", None, False),
+    ("spawns.test=0..2000000", "spawns.test", None, False),
+    ("spawns.validation=0..3", "spawns.train and spawns.validation overlap", None, False),
+    ("spawns.test=[0]", "spawns.train and spawns.test overlap", None, False),
+    ("spawns.validation=100..200", "spawns.validation and spawns.test overlap", None, False),
+    ("spawns.per_epoch=1 spawns.validation=1500..1501", "spawns.train_pool and spawns.validation overlap", None,
+     False),
+    ("+spawns.race_top=2", "spawns.race_top", None, False),
+    # settings of an earlier version: refused, naming where they live now
+    ("race_top=2", "(now spawns.validate_top", None, False),
+    ("race_fixed=true", "(now spawns.validation", None, False),
+    ("race_min=0.5", "(now spawns.validate_min)", None, False),
+    ("race_spawns=2", "(now spawns.validation", None, False),
+    ("spawns_per_epoch=2", "(now spawns.per_epoch)", None, False),
+    ("eval_seeds=6", "(now spawns.test", None, False),
+    ("world.spawn_seeds=[0,1]", "(now spawns.train)", None, False),
     ("epochs=-3", "epochs", None, False),
     ("epochs=abc", "epochs", None, False),
     ("epochs=1.5", "epochs", None, False),
@@ -156,10 +185,6 @@ CLI = [
     ("world.ticks=-5", "world.ticks", None, False),
     ("world.ticks=100", "fitness.window", None, True),
     ("world.ticks=2000000000", "world.ticks", None, True),
-    ("world.spawn_seeds=[]", "world.spawn_seeds", None, False),
-    ("world.spawn_seeds=[-1]", "world.spawn_seeds", None, False),
-    ("world.spawn_seeds=5", "world.spawn_seeds", None, False),
-    ("world.spawn_seeds=[a]", "world.spawn_seeds", None, False),
     ("world.collision_passes=-1", "world.collision_passes", None, False),
     ("world.spawn_max_tries=0", "world.spawn_max_tries", None, False),
     # dynamics
@@ -234,7 +259,8 @@ CLI = [
     ("optimizer.popsize=1", "optimizer.popsize", None, False),
     ("optimizer.popsize=0", "optimizer.popsize", None, False),
     ("optimizer.popsize=100000000", "optimizer.popsize", None, True),
-    ("optimizer.popsize=2000000 world.spawn_seeds=[0,1,2,3,4,5,6,7,8,9]", "optimizer.popsize", None, True),
+    ("optimizer.popsize=2000000 spawns.train=0..9 spawns.test=[]", "optimizer.popsize", None, True),
+    ("optimizer.popsize=200000 spawns.train=[0] spawns.per_epoch=9", "optimizer.popsize", None, True),
     # EONS
     ("controller=snn optimizer=eons optimizer.population_size=0", "optimizer.population_size", None, False),
     ("controller=snn optimizer=eons optimizer.population_size=100000000", "optimizer.population_size", None, True),
@@ -283,13 +309,21 @@ def _argv(template: str, tmp: Path) -> list[str]:
     return [a.replace("{tmp}", str(tmp)) for a in shlex.split(template)]
 
 
+# refusals that do not yet name their field (strict: a fixed one fails until it moves out of here)
+KNOWN: dict[str, str] = {}  # argv -> why it still fails (an xfail that flags when it is fixed)
+
+
+def _known(argv):
+    return [pytest.mark.xfail(reason=KNOWN[argv], strict=True)] if argv in KNOWN else []
+
+
 def _cli_params():
     seen = set()
     for argv, needle, fixture, later in CLI:
         key = (argv, fixture)
         assert key not in seen, key
         seen.add(key)
-        marks = [needs_preflight] if later else []
+        marks = ([needs_preflight] if later else []) + _known(argv)
         yield pytest.param(argv, needle, fixture, id=f"{argv}|{fixture or ''}", marks=marks)
 
 
@@ -325,7 +359,8 @@ def _compose(overrides):
         return compose("config", overrides=overrides, return_hydra_config=True)
 
 
-@pytest.mark.parametrize("argv,needle,fixture", [pytest.param(*c[:3], id=f"{c[0]}|{c[2] or ''}") for c in CLI])
+@pytest.mark.parametrize("argv,needle,fixture", [pytest.param(*c[:3], id=f"{c[0]}|{c[2] or ''}", marks=_known(c[0]))
+                                                 for c in CLI])
 def test_preflight_directly(argv, needle, fixture, tmp_path, monkeypatch):
     """The same corpus against `validate.preflight` on each composed config (what the CLI calls per job)."""
     from swarmlab.__main__ import check_choices
@@ -426,15 +461,24 @@ def _eval_file(tmp: Path, name: str) -> Path:
 
 EVAL_ARGS = [
     ([], "genome"),
-    (["seeds=3"], "genome"),
+    (["spawns=1..3"], "genome"),
     (["genome={tmp}/nope.json"], "nope.json"),
     (["genome={tmp}"], "genome"),
     (["genome=no_such_network"], "no_such_network"),
-    (["genome={seven}", "seeds=0"], "seeds"),
-    (["genome={seven}", "seeds=-2"], "seeds"),
-    (["genome={seven}", "seeds=abc"], "seeds"),
-    (["genome={seven}", "first_seed=-1"], "first_seed"),
-    (["genome={seven}", "first_seed=x"], "first_seed"),
+    (["genome={seven}", "spawns=abc"], "spawns"),
+    (["genome={seven}", "spawns=5..2"], "spawns"),
+    (["genome={seven}", "spawns=-1..3"], "spawns"),
+    (["genome={seven}", "spawns=1..x"], "spawns"),
+    (["genome={seven}", "spawns=[]"], "spawns"),
+    (["genome={seven}", "spawns=[1,a]"], "spawns"),
+    (["genome={seven}", "spawns=[-1]"], "spawns"),
+    (["genome={seven}", "spawns=[2,2]"], "spawns"),
+    (["genome={seven}", "spawns=0..200000"], "spawns"),
+    (["genome={seven}", "spawns="], "spawns"),
+    (["genome={seven}", "spawns=validation"], "spawns.validation"),  # the default config has none
+    (["genome={seven}", "spawns=test", "spawns.test=[]"], "spawns.test"),
+    (["genome={seven}", "seeds=3"], "seeds"),  # a key of an earlier version: not a setting
+    (["genome={seven}", "first_seed=0"], "first_seed"),
     (["genome={seven}", "stray"], "stray"),
     (["genome={seven}", "controller=nope"], "controller"),
     (["genome={seven}", "world.n_agents=0"], "world.n_agents"),
@@ -451,7 +495,7 @@ def test_evaluate_genome_files(name, tmp_path, capsys):
 
     path = _eval_file(tmp_path, name)
     before = _listing(tmp_path)
-    code, err = _call(evaluate.main, [f"genome={path}", "seeds=2", "world.ticks=60", "fitness.window=30"], capsys)
+    code, err = _call(evaluate.main, [f"genome={path}", "spawns=1..2", "world.ticks=60", "fitness.window=30"], capsys)
     line = _one_line(code, err, EVAL_FILES[name][1])
     assert path.name in line or str(path) in line, line
     assert _listing(tmp_path) == before, "something was written"
@@ -483,18 +527,21 @@ def _run_dir(tmp: Path, history: str | bytes | None, config: str | None = None, 
     return d
 
 
-GOOD = json.dumps({"epoch": 1, "best": 0.5, "mean": 0.4, "min": 0.1, "max": 0.5, "best_so_far": 0.5,
-                   "fitness": [0.1, 0.5]}) + "\n"
+GOOD = json.dumps({"epoch": 1, "train/best": 0.5, "train/mean": 0.4, "train/min": 0.1, "train/max": 0.5,
+                   "train/best_so_far": 0.5, "train/fitness": [0.1, 0.5]}) + "\n"
 PLOTS = {
     "no_history": (None, None, None, "history.jsonl"),
     "not_json": ("{broken\n", None, None, "history.jsonl"),
     "partial_line": (GOOD + '{"epoch": 2, "be', None, None, "line 2"),
     "empty": ("", None, None, "history.jsonl"),
     "list_line": ("[1, 2]\n", None, None, "line 1"),
-    "missing_best": ('{"epoch": 1, "mean": 0.4, "best_so_far": 0.5}\n', None, None, "best"),
-    "nan_best": (GOOD.replace('"best": 0.5', '"best": NaN'), None, None, "best"),
-    "string_mean": (GOOD.replace('"mean": 0.4', '"mean": "x"'), None, None, "mean"),
-    "fitness_not_list": (GOOD.replace('"fitness": [0.1, 0.5]', '"fitness": 3'), None, None, "fitness"),
+    "missing_best": ('{"epoch": 1, "train/mean": 0.4, "train/best_so_far": 0.5}\n', None, None, "train/best"),
+    "nan_best": (GOOD.replace('"train/best": 0.5', '"train/best": NaN'), None, None, "train/best"),
+    "string_mean": (GOOD.replace('"train/mean": 0.4', '"train/mean": "x"'), None, None, "train/mean"),
+    "fitness_not_list": (GOOD.replace('"train/fitness": [0.1, 0.5]', '"train/fitness": 3'), None, None,
+                         "train/fitness"),
+    "old_keys": (json.dumps({"epoch": 1, "best": 0.5, "mean": 0.4, "best_so_far": 0.5, "fitness": [0.5]}) + "\n",
+                 None, None, "train/best"),
     "binary": (b"\xff\xfe\x00garbage", None, None, "history.jsonl"),
     "sizes_on_some_lines": (GOOD.replace('"epoch": 1,', '"epoch": 1, "best_neurons": 6, "best_synapses": 3,')
                             + GOOD.replace('"epoch": 1', '"epoch": 2'), None, None, "best_neurons"),

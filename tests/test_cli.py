@@ -18,23 +18,26 @@ def test_main_job_smoke_and_evaluate(tmp_path):
     assert r.returncode == 0, r.stderr
     run = _run_dir(tmp_path)
     summary = json.loads((run / "summary.json").read_text())
-    for key in ("best_fitness", "best_genome", "epochs", "stop_reason", "wall_seconds"):
+    for key in ("best", "best_genome", "objective", "epochs", "stop_reason", "wall_seconds"):
         assert key in summary
-    assert summary["epochs"] == 3 and 0 <= summary["best_fitness"] <= 1
+    best = summary["best"]
+    assert summary["epochs"] == 3 and 0 <= best["train"] <= 1
+    assert best["selected_on"] == "train" and best["validation"] is None  # no validation set
+    assert summary["objective"] == {"name": "train", "value": best["train"]}
     history = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
     assert [h["epoch"] for h in history] == [1, 2, 3]
-    assert len(history[0]["fitness"]) == 8
-    assert max(h["best"] for h in history) == pytest.approx(summary["best_fitness"])
+    assert len(history[0]["train/fitness"]) == 8
+    assert max(h["train/best"] for h in history) == pytest.approx(best["train"])
     assert (run / "outcmaes").is_dir() and not (tmp_path / "outcmaes").exists()
     assert (run / ".hydra" / "config.yaml").is_file()
     assert (run / "figures" / "fitness.png").is_file() and (run / "figures" / "episode.png").is_file()
 
     out = tmp_path / "eval.json"
-    r = run_cli([f"genome={run / 'best_genome.json'}", "seeds=5", f"output={out}"], cwd=tmp_path,
+    r = run_cli([f"genome={run / 'best_genome.json'}", "spawns=1..5", f"output={out}"], cwd=tmp_path,
                 module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
-    assert ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["scores"]) == 5
+    assert ev["set"] == "custom" and ev["seeds"] == [1, 2, 3, 4, 5] and len(ev["scores"]) == 5
     assert ev["mean"] == pytest.approx(sum(ev["scores"]) / 5)
 
 
@@ -44,8 +47,8 @@ def test_same_seed_same_run(tmp_path):
     a.mkdir(), b.mkdir()
     assert run_cli(args, cwd=a).returncode == 0
     assert run_cli(args, cwd=b).returncode == 0
-    ha = [json.loads(x)["fitness"] for x in (_run_dir(a) / "history.jsonl").read_text().splitlines()]
-    hb = [json.loads(x)["fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
+    ha = [json.loads(x)["train/fitness"] for x in (_run_dir(a) / "history.jsonl").read_text().splitlines()]
+    hb = [json.loads(x)["train/fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
     assert ha == hb
 
 
@@ -85,7 +88,7 @@ def test_plugin_fitness_runs_in_the_compiled_path(tmp_path):
     r = run_cli([*SMOKE, "fitness=dispersion", "fitness.target=0.4", "epochs=2", "optimizer.popsize=6"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
-    assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best_fitness"] <= 1
+    assert summary["components"]["fitness"] == "dispersion" and 0 < summary["best"]["train"] <= 1
     r = run_cli(["fitness=nope"], cwd=tmp_path)
     assert "dispersion" in r.stderr and r.returncode != 0
 
@@ -102,8 +105,8 @@ def test_resume_alone_replays_the_runs_own_overrides(tmp_path):
     assert r.returncode == 0, r.stderr
     assert _run_dir(a) == run  # no second run directory
     assert run_cli([*args, "epochs=5"], cwd=b).returncode == 0  # the same run, uninterrupted
-    ha = [json.loads(x)["fitness"] for x in (run / "history.jsonl").read_text().splitlines()]
-    hb = [json.loads(x)["fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
+    ha = [json.loads(x)["train/fitness"] for x in (run / "history.jsonl").read_text().splitlines()]
+    hb = [json.loads(x)["train/fitness"] for x in (_run_dir(b) / "history.jsonl").read_text().splitlines()]
     assert len(ha) == 5 and ha == hb
 
 

@@ -95,12 +95,13 @@ def test_outputs_have_the_usual_permissions(tmp_path):
 
 
 def test_snn_run_outputs_share_one_mode(tmp_path):
-    cfg = compose_cfg(["experiment=paper_snn", *smoke_settings(), "optimizer.population_size=6", "eval_seeds=2"])
+    cfg = compose_cfg(["experiment=paper_snn", *smoke_settings(), "optimizer.population_size=6", "spawns.test=1..2"])
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     experiment.run(cfg, run_dir)
     modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in run_dir.iterdir() if p.is_file() and p.name != rundir.LOCK}
-    assert {"best_network.json", "best_genome.json", "history.jsonl", "checkpoint.pkl", "summary.json"} <= set(modes)
+    assert {"best_network.json", "best_genome.json", "history.jsonl", "checkpoint.pkl", "summary.json",
+            "test.json"} <= set(modes)
     assert set(modes.values()) == {usual_mode()}, modes
 
 

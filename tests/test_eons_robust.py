@@ -41,7 +41,7 @@ def test_paper_snn_first_epochs_unchanged(tmp_path):
     exp.run()
     import json
 
-    best = [json.loads(line)["best"] for line in (tmp_path / "history.jsonl").read_text().splitlines()]
+    best = [json.loads(line)["train/best"] for line in (tmp_path / "history.jsonl").read_text().splitlines()]
     assert best == pytest.approx(PAPER_SNN_SEED1_BEST, rel=0, abs=1e-12)
 
 
@@ -156,14 +156,17 @@ def test_new_options_are_checked(kw):
 
 
 def test_epoch_spawns():
-    assert epoch_spawns([0], 5, 1) == [0]
-    a = epoch_spawns([0], 5, 1, per_epoch=3)
+    from swarmlab.run.spawns import SpawnsConfig
+
+    assert epoch_spawns(SpawnsConfig(), 5, 1) == [0]
+    three = SpawnsConfig(per_epoch=3)
+    a = epoch_spawns(three, 5, 1)
     assert a[0] == 0 and len(set(a)) == 4 and all(1000 <= s < 2000 for s in a[1:])
-    assert a == epoch_spawns([0], 5, 1, per_epoch=3)  # same (seed, epoch), same spawns
-    assert a != epoch_spawns([0], 6, 1, per_epoch=3)
-    assert not set(epoch_spawns([0], 7, 2, per_epoch=50)) & set(range(1, 101))  # held-out spawns stay out
-    with pytest.raises(ValueError):
-        epoch_spawns([0], 0, 0, per_epoch=11, pool_size=10)
+    assert a == epoch_spawns(SpawnsConfig(per_epoch=3), 5, 1)  # same (seed, epoch), same spawns
+    assert a != epoch_spawns(three, 6, 1)
+    assert not set(epoch_spawns(SpawnsConfig(per_epoch=50), 7, 2)) & set(range(1, 101))  # test spawns stay out
+    with pytest.raises(ConfigError, match="spawns.per_epoch"):
+        SpawnsConfig(per_epoch=11, train_pool="1000..1009")
 
 
 def test_experiment_trains_on_the_epoch_spawns(tmp_path):
@@ -171,8 +174,8 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
     from swarmlab.run.experiment import Experiment
 
     cfg = compose(["seed=3", "epochs=2", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
-                   "world.ticks=20", "fitness.window=10", "spawns_per_epoch=2", "world.spawn_seeds=[0,5]",
-                   "eval_seeds=0"])  # the end-of-run held-out scoring would add a third call
+                   "world.ticks=20", "fitness.window=10", "spawns.per_epoch=2", "spawns.train=[0,5]",
+                   "spawns.test=[]"])  # the end-of-run test scoring would add a third call
     exp = Experiment(cfg, tmp_path)
     seen = []
     evaluate = exp.evaluator.evaluate
@@ -183,57 +186,61 @@ def test_experiment_trains_on_the_epoch_spawns(tmp_path):
 
     exp.evaluator.evaluate = spy
     exp.run()
-    assert seen == [epoch_spawns([0, 5], 0, 3, 2), epoch_spawns([0, 5], 1, 3, 2)]
+    assert seen == [epoch_spawns(exp.spawns, 0, 3), epoch_spawns(exp.spawns, 1, 3)]
     assert all(s[:2] == [0, 5] and len(s) == 4 for s in seen) and seen[0] != seen[1]
 
 
-def test_racing_rescores_the_best_on_more_spawns(tmp_path):
-    """race_top=3, race_spawns=2: the 3 best of the epoch get the mean over 1 + 2 spawns, the rest keep
-    their training score; the episode count is the honest total."""
-    from swarmlab.core import registry
-    from swarmlab.core.assembly import build_episode, component_configs, compose
-    from swarmlab.run.spawns import race_spawns, score_epoch
+RACE = ["spawns.validation=[500,501]", "spawns.validate_top=3", "spawns.race=true"]
 
-    cfg = compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20",
-                   "race_top=3", "race_spawns=2"])
+
+def test_racing_rescores_the_best_on_more_spawns(tmp_path):
+    """validate_top=3 and race: the 3 best of the epoch get the mean over the 1 training + 2
+    validation spawns, the rest rank below them; the episode count is the honest total."""
+    from swarmlab.core import registry
+    from swarmlab.core.assembly import build_episode, component_configs, compose, spawns_of
+    from swarmlab.run.spawns import score_epoch
+
+    small = ["seed=4", "~reporter.mlflow", "optimizer.popsize=6", "world.ticks=40", "fitness.window=20"]
+    cfg = compose([*small, *RACE])
     configs = component_configs(cfg)
     episode = build_episode(configs)
     evaluator = registry.evaluators.build(configs["evaluator"])
     genomes = registry.optimizers.build(configs["optimizer"], controller=episode.controller, seed=4,
                                         template=episode.controller).ask()
-    got = score_epoch(evaluator, episode, genomes, cfg, epoch=2)
+    got = score_epoch(evaluator, episode, genomes, spawns_of(cfg), epoch=2, seed=4)
     base = episode.run(genomes, [0]).scores[:, 0]
-    more = race_spawns([0], 2, 4, 2)
-    assert len(more) == 2 and all(1000 <= s < 2000 for s in more) and more == race_spawns([0], 2, 4, 2)
-    assert more != race_spawns([0], 3, 4, 2)
+    more = [500, 501]
     top = np.argsort(-base, kind="stable")[:3]
-    assert sorted(got.raced) == sorted(top) and got.episodes == 6 * 1 + 3 * 2
-    full = episode.run([genomes[i] for i in top], [0, *more]).scores.mean(axis=1)
-    np.testing.assert_array_equal(got.fitness[top], full)
+    assert sorted(got.validated) == sorted(top) and got.episodes == 6 * 1 + 3 * 2 and got.validation_episodes == 6
+    assert got.spawns == [0]
+    np.testing.assert_array_equal(got.scores[:, 0], base)  # the plain training scores travel along
+    full = episode.run([genomes[i] for i in top], [0, *more]).scores
+    order = [list(top).index(i) for i in got.validated]
+    np.testing.assert_array_equal(got.validation, full[order, 1:].mean(axis=1))
+    np.testing.assert_array_equal(got.fitness[top], full.mean(axis=1))
     rest = np.setdiff1d(np.arange(6), top)
-    shift = max(0.0, base[rest].max() - full.min())  # the unraced rank below every raced candidate
+    shift = max(0.0, base[rest].max() - full.mean(axis=1).min())  # the unraced rank below every raced candidate
     np.testing.assert_allclose(got.fitness[rest], base[rest] - shift, rtol=0, atol=1e-15)
     assert got.fitness[rest].max() <= got.fitness[top].min()
-    assert shift > 0  # this draw has an unraced candidate scoring above a raced one's mean
-    off = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
-                                                            "world.ticks=40", "fitness.window=20"]), epoch=2)
+    assert shift > 0  # this set has an unraced candidate scoring above a raced one's mean
+    off = score_epoch(evaluator, episode, genomes, spawns_of(compose(small)), epoch=2, seed=4)
     np.testing.assert_array_equal(off.fitness, base)
-    assert off.episodes == 6 and len(off.raced) == 0
-    cut = float(np.sort(base)[-2])  # race_min: only the two scoring at least this are raced
-    two = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
-                                                            "world.ticks=40", "fitness.window=20", "race_top=3",
-                                                            "race_spawns=2", f"race_min={cut!r}"]), epoch=2)
-    assert sorted(two.raced) == sorted(top[:2]) and two.episodes == 6 + 2 * 2
-    none = score_epoch(evaluator, episode, genomes, compose(["seed=4", "~reporter.mlflow", "optimizer.popsize=6",
-                                                             "world.ticks=40", "fitness.window=20", "race_top=3",
-                                                             "race_spawns=2", "race_min=2.0"]), epoch=2)
+    assert off.episodes == 6 and len(off.validated) == 0 and off.validation_episodes == 0
+    cut = float(np.sort(base)[-2])  # validate_min: only the two scoring at least this are raced
+    two = score_epoch(evaluator, episode, genomes, spawns_of(compose([*small, *RACE, f"spawns.validate_min={cut!r}"])),
+                      epoch=2, seed=4)
+    assert sorted(two.validated) == sorted(top[:2]) and two.episodes == 6 + 2 * 2
+    none = score_epoch(evaluator, episode, genomes, spawns_of(compose([*small, *RACE, "spawns.validate_min=2.0"])),
+                       epoch=2, seed=4)
     np.testing.assert_array_equal(none.fitness, base)
-    assert none.episodes == 6
+    assert none.episodes == 6 and len(none.validated) == 0
 
 
-def test_fixed_racing_spawns_stay_the_same():
-    from swarmlab.core.assembly import compose
-    from swarmlab.run.spawns import race_spawns, score_epoch
+def test_validation_spawns_stay_the_same():
+    """The validation set is fixed: every epoch scores its candidates on exactly spawns.validation,
+    while the training spawns drawn per epoch move."""
+    from swarmlab.core.assembly import compose, spawns_of
+    from swarmlab.run.spawns import score_epoch
 
     class Spy:
         def __init__(self):
@@ -245,13 +252,15 @@ def test_fixed_racing_spawns_stay_the_same():
             return SimpleNamespace(fitness=np.arange(n, dtype=float), scores=np.arange(n, dtype=float)[:, None]
                                    * np.ones((1, len(spawn_seeds))))
 
-    for fixed, same in ((True, True), (False, False)):
-        cfg = compose(["seed=1", "~reporter.mlflow", "race_top=2", "race_spawns=3", f"race_fixed={str(fixed).lower()}"])
+    for race in (True, False):
+        cfg = compose(["seed=1", "~reporter.mlflow", "spawns.validate_top=2", "spawns.validation=[300,301,302]",
+                       "spawns.per_epoch=2", f"spawns.race={str(race).lower()}"])
         spy = Spy()
         for epoch in (0, 1, 2):
-            score_epoch(spy, None, [0, 1, 2, 3], cfg, epoch)
-        races = spy.seen[1::2]
-        assert (races[0] == races[1] == races[2]) is same and races[0] == race_spawns([0], 0, 1, 3)
+            score_epoch(spy, None, [0, 1, 2, 3], spawns_of(cfg), epoch, 1)
+        trains, validations = spy.seen[0::2], spy.seen[1::2]
+        assert validations == [[300, 301, 302]] * 3
+        assert len(trains) == 3 and all(t[0] == 0 and len(t) == 3 for t in trains) and trains[0] != trains[1]
 
 
 def test_param_steps_move_a_property_a_little():
@@ -281,7 +290,8 @@ def test_param_steps_move_a_property_a_little():
 
 @pytest.mark.parametrize("extra,budget,epochs,episodes", [
     ([], 25, 6, 24),  # 4 candidates x 1 spawn per epoch; a 7th epoch would make 28
-    (["race_top=2", "race_spawns=3"], 35, 3, 30),  # at most 4 + 2 x 3 per epoch
+    (["spawns.validate_top=2", "spawns.validation=[500,501,502]", "spawns.race=true"], 35, 3, 30),  # 4 + 2 x 3
+    (["spawns.validate_top=2", "spawns.validation=[500,501,502]"], 35, 3, 30),  # validation alone costs the same
 ])
 def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, episodes):
     import json
@@ -290,32 +300,36 @@ def test_max_episodes_stops_before_the_budget(tmp_path, extra, budget, epochs, e
     from swarmlab.run.experiment import Experiment
 
     cfg = compose(["seed=2", "epochs=50", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
-                   "world.ticks=20", "fitness.window=10", "eval_seeds=0", f"max_episodes={budget}", *extra])
+                   "world.ticks=20", "fitness.window=10", "spawns.test=[]", f"max_episodes={budget}", *extra])
     summary = Experiment(cfg, tmp_path).run()
     history = [json.loads(line) for line in (tmp_path / "history.jsonl").read_text().splitlines()]
     assert summary["stop_reason"] == "max_episodes" and summary["epochs"] == len(history) == epochs
     assert summary["episodes"] == sum(h["episodes"] for h in history) <= budget
-    assert summary["episodes"] == episodes or extra  # racing may cost less than its bound
+    assert summary["episodes"] == episodes or extra  # validation may cost less than its bound
+    assert summary["validation_episodes"] == sum(h.get("validation_episodes", 0) for h in history)
 
 
 def test_history_keeps_plain_scores_when_racing(tmp_path):
     """With racing the optimiser ranks by shifted / raced means, but history.jsonl records every
-    candidate's plain score on the epoch's spawns (the first epoch's candidates do not depend on
-    racing, so they equal a run without it), plus how many were raced and their best mean."""
+    candidate's plain score on the epoch's training spawns (the first epoch's candidates do not
+    depend on racing, so they equal a run without it), plus how many were validated and their best
+    validation score."""
     import json
 
     from swarmlab.core.assembly import compose
     from swarmlab.run.experiment import Experiment
 
     common = ["seed=4", "epochs=1", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=6",
-              "world.ticks=40", "fitness.window=20", "eval_seeds=0"]
+              "world.ticks=40", "fitness.window=20", "spawns.test=[]"]
     lines = {}
-    for name, extra in [("plain", []), ("raced", ["race_top=3", "race_spawns=2"])]:
+    for name, extra in [("plain", []), ("raced", RACE)]:
         Experiment(compose([*common, *extra]), tmp_path / name).run()
         lines[name] = json.loads((tmp_path / name / "history.jsonl").read_text().splitlines()[0])
     plain, raced = lines["plain"], lines["raced"]
-    assert raced["fitness"] == plain["fitness"]
-    assert raced["mean"] == plain["mean"] and raced["min"] == plain["min"] and min(raced["fitness"]) >= 0.0
-    assert raced["raced"] == 3 and "raced" not in plain
-    assert raced["raced_best"] == raced["best_so_far"] != plain["best_so_far"]
-    assert raced["episodes"] == 6 + 3 * 2
+    assert raced["train/fitness"] == plain["train/fitness"]
+    assert raced["train/mean"] == plain["train/mean"] and raced["train/min"] == plain["train/min"]
+    assert min(raced["train/fitness"]) >= 0.0
+    assert raced["train/best_so_far"] == plain["train/best_so_far"] == max(plain["train/fitness"])
+    assert raced["validation/scored"] == 3 and not any(k.startswith("validation") for k in plain)
+    assert raced["validation/best"] == raced["validation/best_so_far"] != plain["train/best_so_far"]
+    assert raced["episodes"] == 6 + 3 * 2 and raced["validation_episodes"] == 3 * 2

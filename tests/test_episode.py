@@ -25,16 +25,18 @@ def test_controller_acts_on_previous_tick_reading():
 
 
 def test_batch_matches_single_runs_and_thread_count():
-    ep, _ = episode_for(["world.ticks=200", "fitness.window=100", "world.spawn_seeds=[0,5]"])
+    ep, _ = episode_for(["world.ticks=200", "fitness.window=100"])
     genomes = np.random.default_rng(1).uniform(size=(12, 4))
     numba.set_num_threads(1)
-    one = ep.run(genomes)
+    one = ep.run(genomes, [0, 5])
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    many = ep.run(genomes)
+    many = ep.run(genomes, [0, 5])
     assert np.array_equal(one.series, many.series)
-    single = ep.run(genomes[7:8])
+    single = ep.run(genomes[7:8], [0, 5])
     assert np.array_equal(single.series[0], many.series[7])
     assert one.scores.shape == (12, 2) and np.all((one.scores >= 0) & (one.scores <= 1))
+    default = ep.run(genomes[7:8])  # no spawns named: spawn 0, the paper's training spawn
+    assert default.scores.shape == (1, 1) and np.array_equal(default.scores[0], many.scores[7, :1])
 
 
 def test_joblib_evaluator_bit_identical_to_local():
@@ -104,10 +106,11 @@ def test_episodes_side_by_side_equal_one_per_task(overrides):
 
 
 def test_fitness_features_only_where_the_fitness_reads_them():
-    ep, _ = episode_for(["world.ticks=200", "fitness.window=60", "world.spawn_seeds=[0,5]"])
+    ep, _ = episode_for(["world.ticks=200", "fitness.window=60"])
     assert ep.first_tick == 140
     genomes = np.random.default_rng(2).uniform(size=(5, 4))
-    fast, recorded = ep.run(genomes), ep.run(genomes, record=True)
+    fast, recorded = ep.run(genomes, [0, 5]), ep.run(genomes, [0, 5], record=True)
+    assert fast.scores.shape == (5, 2)
     np.testing.assert_array_equal(fast.scores, recorded.scores)  # the same scores, bit for bit
     np.testing.assert_array_equal(fast.series[:, :, 140:], recorded.series[:, :, 140:])
     assert not fast.series[:, :, :140].any() and recorded.series[:, :, :140].all()  # recorded: every tick

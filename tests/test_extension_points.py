@@ -52,7 +52,7 @@ def test_world_plugin_spawns_and_collides(tmp_path):
     d = plugin_dir(tmp_path, "ext_world", "ext_dynamics", "ext_fitness")
     swarmlab(tmp_path, d, ["world=ring", "dynamics=still", "fitness=mean_radius", "optimizer.popsize=4", *TINY])
     for h in history(tmp_path):
-        assert h["fitness"] == pytest.approx([1.0] * 4, abs=1e-12)
+        assert h["train/fitness"] == pytest.approx([1.0] * 4, abs=1e-12)
 
 
 def counted_ring_score(ticks=60, window=30) -> float:
@@ -68,10 +68,10 @@ def test_stateful_world_keeps_one_state_per_episode(tmp_path):
     swarmlab(tmp_path, d, ["world=counting_ring", "dynamics=still", "fitness=mean_radius", "optimizer.popsize=4",
                            *TINY])
     for h in history(tmp_path):
-        assert h["fitness"] == pytest.approx([counted_ring_score()] * 4, rel=1e-12)
+        assert h["train/fitness"] == pytest.approx([counted_ring_score()] * 4, rel=1e-12)
     net = forward_network(tmp_path / "forward.json")
     out = tmp_path / "snn.json"
-    swarmlab(tmp_path, d, [f"genome={net}", "seeds=3", "first_seed=0", "world=counting_ring", "dynamics=still",
+    swarmlab(tmp_path, d, [f"genome={net}", "spawns=0..2", "world=counting_ring", "dynamics=still",
                            "fitness=mean_radius", f"output={out}"], module="swarmlab.tools.evaluate")
     assert json.loads(out.read_text())["scores"] == pytest.approx([counted_ring_score()] * 3, rel=1e-12)
 
@@ -80,7 +80,7 @@ def test_dynamics_plugin_runs(tmp_path):
     d = plugin_dir(tmp_path, "ext_dynamics", "ext_fitness")
     swarmlab(tmp_path, d, ["dynamics=still", "fitness=mean_radius", "optimizer.popsize=4", *TINY])
     # every candidate sits still at its spawn, whatever its genome
-    assert history(tmp_path)[0]["fitness"] == pytest.approx([spawn_mean_radius()] * 4, rel=1e-12)
+    assert history(tmp_path)[0]["train/fitness"] == pytest.approx([spawn_mean_radius()] * 4, rel=1e-12)
 
 
 def test_fitness_plugin_scores(tmp_path):
@@ -89,7 +89,7 @@ def test_fitness_plugin_scores(tmp_path):
     genome = tmp_path / "g.json"
     genome.write_text(json.dumps({"genome": [0.5, 0.5, 0.5, 0.5]}))
     out = tmp_path / "ev.json"
-    swarmlab(tmp_path, d, [f"genome={genome}", "seeds=1", "first_seed=0", "fitness=mean_radius", "world.ticks=60",
+    swarmlab(tmp_path, d, [f"genome={genome}", "spawns=[0]", "fitness=mean_radius", "world.ticks=60",
                            f"output={out}"], module="swarmlab.tools.evaluate")
     ev = json.loads(out.read_text())
     assert ev["fitness"] == "mean_radius"
@@ -106,7 +106,7 @@ def test_sensor_plugin_drives_the_controller(tmp_path):
     scores = {}
     for sensor in ("always", "binary_cone"):
         out = tmp_path / f"{sensor}.json"
-        swarmlab(tmp_path, d, [f"genome={genome}", "seeds=1", "first_seed=0", "fitness=mean_radius",
+        swarmlab(tmp_path, d, [f"genome={genome}", "spawns=[0]", "fitness=mean_radius",
                                "world.ticks=60", f"sensor={sensor}", f"output={out}"], module="swarmlab.tools.evaluate")
         scores[sensor] = json.loads(out.read_text())["scores"][0]
     pos, heading = PlaneWorld(WorldConfig()).spawn([0])
@@ -120,7 +120,7 @@ def test_sensor_plugin_drives_the_controller(tmp_path):
 def test_controller_plugin_with_cmaes(tmp_path):
     d = plugin_dir(tmp_path, "ext_controller", "ext_fitness")
     swarmlab(tmp_path, d, ["controller=hold", "fitness=mean_radius", "optimizer.popsize=4", *TINY])
-    assert history(tmp_path)[0]["fitness"] == pytest.approx([spawn_mean_radius()] * 4, rel=1e-12)
+    assert history(tmp_path)[0]["train/fitness"] == pytest.approx([spawn_mean_radius()] * 4, rel=1e-12)
     assert summary(tmp_path)["components"]["controller"] == "hold"
 
 
@@ -143,7 +143,7 @@ def test_encoder_and_decoder_plugins_run_in_the_snn(tmp_path, codec):
     scores = {}
     for name, extra in (("plugin", codec), ("builtin", [])):
         out = tmp_path / f"{name}.json"
-        swarmlab(tmp_path, d, [f"genome={net}", "seeds=1", "first_seed=0", "fitness=mean_radius", "world.ticks=60",
+        swarmlab(tmp_path, d, [f"genome={net}", "spawns=[0]", "fitness=mean_radius", "world.ticks=60",
                                *extra, f"output={out}"], module="swarmlab.tools.evaluate")
         scores[name] = json.loads(out.read_text())["scores"][0]
     # the plugin stops every robot (no input spikes / no motion decoded); the built-ins let them drive
@@ -155,12 +155,12 @@ def test_optimizer_evaluator_logger_plugins(tmp_path):
     d = plugin_dir(tmp_path, "ext_run", "ext_fitness")
     args = ["optimizer=fixed", "evaluator=recording", f"evaluator.path={tmp_path / 'evals.txt'}",
             "+reporter=events", f"reporter.events.path={tmp_path / 'events.jsonl'}", "fitness=mean_radius",
-            "world.ticks=60", "epochs=5", "figures=false", "progress=false", "eval_seeds=0"]  # epochs only
+            "world.ticks=60", "epochs=5", "figures=false", "progress=false", "spawns.test=[]"]  # epochs only
     swarmlab(tmp_path, d, args)
     s = summary(tmp_path)
     assert s["stop_reason"] == "fixed done" and s["epochs"] == 2  # the optimiser's own stop rule
     assert s["best_genome"]["genome"] == [0.5] * 4
-    assert s["best_fitness"] == pytest.approx(spawn_mean_radius(), rel=1e-12)  # zero controls: no motion
+    assert s["best"]["train"] == pytest.approx(spawn_mean_radius(), rel=1e-12)  # zero controls: no motion
     # the fixed population is three copies of one genome: the score cache simulates it once
     assert (tmp_path / "evals.txt").read_text().split() == ["1"]
     events = [json.loads(x) for x in (tmp_path / "events.jsonl").read_text().splitlines()]
@@ -172,5 +172,5 @@ def test_optimizer_evaluator_logger_plugins(tmp_path):
     swarmlab(again, d, [*args[:2], f"evaluator.path={again / 'evals.txt'}", "~reporter.mlflow", *args[5:],
                         "cache_scores=false"])
     assert (again / "evals.txt").read_text().split() == ["3", "3"]
-    assert summary(again)["best_fitness"] == s["best_fitness"]
+    assert summary(again)["best"] == s["best"]
     assert events[-1]["status"] == "FINISHED" and math.isclose(events[1]["best"], spawn_mean_radius(), rel_tol=1e-12)

@@ -15,7 +15,7 @@ from conftest import run_cli
 from swarmlab.core import assembly, registry
 from swarmlab.core.errors import ConfigError
 
-TINY = ["epochs=1", "eval_seeds=0", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
+TINY = ["epochs=1", "spawns.test=[]", "~reporter.mlflow", "figures=false", "progress=false", "optimizer.popsize=4",
         "evaluator.threads=1"]
 
 # a fitness whose score is its own `dt * scale`: `dt` defaults to the dynamics' tick length by
@@ -155,4 +155,4 @@ def test_plugin_preset_runs_with_interpolated_values(tmp_path, plugin_dir):
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["components"]["fitness"] == "dt_score"
-    assert summary["best_fitness"] == pytest.approx(0.25, abs=0)
+    assert summary["best"]["train"] == pytest.approx(0.25, abs=0)

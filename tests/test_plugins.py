@@ -272,7 +272,7 @@ def test_plugins_load_in_worker_processes(tmp_path, evaluator):
         d.mkdir()
         r = run_cli([*args, *extra], cwd=d, env=env, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
-        hist[name] = json.loads(next(d.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["fitness"]
+        hist[name] = json.loads(next(d.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["train/fitness"]
     assert hist["workers"] == hist["local"]
 
 
@@ -285,12 +285,12 @@ def test_evaluate_and_plots_on_a_plugin_run(tmp_path):
     for extra, label in (([], "dispersion"), (["fitness=circliness", "fitness.window=30"], "circliness"),
                          (["fitness=aggregation", "fitness.window=30"], "aggregation")):
         out = tmp_path / f"ev_{label}.json"
-        r = run_cli([f"genome={genome}", "seeds=2", f"output={out}", *extra], cwd=tmp_path, env=env,
+        r = run_cli([f"genome={genome}", "spawns=1..2", f"output={out}", *extra], cwd=tmp_path, env=env,
                     module="swarmlab.tools.evaluate")
         assert r.returncode == 0, r.stderr[-2000:]
         ev = json.loads(out.read_text())
-        assert ev["fitness"] == label and label in r.stdout and len(ev["scores"]) == 2
-    r = run_cli([f"genome={genome}", "seeds=2", "controller=snn"], cwd=tmp_path, env=env, module="swarmlab.tools.evaluate")
+        assert ev["fitness"] == label and label in r.stdout and ev["seeds"] == [1, 2] and len(ev["scores"]) == 2
+    r = run_cli([f"genome={genome}", "spawns=1..2", "controller=snn"], cwd=tmp_path, env=env, module="swarmlab.tools.evaluate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "best_genome.json" in lines[0]
     r = run_cli([str(run)], cwd=tmp_path, env=env, module="swarmlab.tools.plots")

@@ -236,7 +236,7 @@ def test_report_thresholds_are_the_fitnesses():
 
     assert report.fitness_thresholds("circliness") == (0.95, 0.98)
     assert report.fitness_thresholds("no_such_fitness") == ()
-    history = [{"epoch": e, "best": b, "best_so_far": b, "mean": b, "fitness": [b]}
+    history = [{"epoch": e, "train/best": b, "train/best_so_far": b, "train/mean": b, "train/fitness": [b]}
                for e, b in [(1, 0.5), (2, 0.7), (3, 0.9)]]
     runs = [report.RunData(run_dir=Path("r0"), name="p/s0", pipeline="p", seed=0, label="custom", history=history,
                            thresholds=(0.6, 0.8)),

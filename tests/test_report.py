@@ -1,4 +1,4 @@
-"""Report figures and tables from small real runs; run names; per-run figures; held-out scoring."""
+"""Report figures and tables from small real runs; run names; per-run figures; test scoring."""
 import csv
 import io
 import json
@@ -12,7 +12,7 @@ from swarmlab.run import experiment
 from swarmlab.tools import report
 from swarmlab.run.naming import overrides_hash, run_name
 
-TINY = ["world.ticks=100", "fitness.window=50", "~reporter.mlflow", "progress=false", "figures=false", "eval_seeds=6"]
+TINY = ["world.ticks=100", "fitness.window=50", "~reporter.mlflow", "progress=false", "figures=false", "spawns.test=1..6"]
 PIPELINES = {
     "sym": ["experiment=paper_symbolic", "epochs=4", "optimizer.popsize=6"],
     "snn": ["experiment=paper_snn", "epochs=3", "optimizer.population_size=6"],
@@ -52,8 +52,9 @@ def test_runs_are_grouped_by_pipeline(groups):
     assert [r.seed for r in groups["paper_snn/snn-eons"]] == [0, 1]
     run = groups["paper_snn/snn-eons"][1]
     assert run.name.startswith("paper_snn/snn-eons/s1/") and run.label == "circliness"
-    # held-out scores written by the run itself (eval_seeds=6), spawns after the training spawn 0
-    assert run.heldout["seeds"] == [1, 2, 3, 4, 5, 6] and len(run.heldout["scores"]) == 6
+    # test scores written by the run itself (spawns.test=1..6)
+    assert run.test["seeds"] == [1, 2, 3, 4, 5, 6] and len(run.test["scores"]) == 6
+    assert run.test_spawns == [1, 2, 3, 4, 5, 6] and run.validation is None and run.selection == run.final_best
 
 
 def test_best_fitness_figure(groups):
@@ -77,7 +78,7 @@ def test_best_fitness_figure(groups):
     band = next(c for c in top.collections if isinstance(c, PolyCollection))
     ys = band.get_paths()[0].vertices[:, 1]
     sym = groups["paper_symbolic/symbolic-cmaes"]
-    assert ys.max() == pytest.approx(max(r.column("best").max() for r in sym))
+    assert ys.max() == pytest.approx(max(r.column("train/best").max() for r in sym))
 
 
 def test_population_figure(groups):
@@ -86,7 +87,7 @@ def test_population_figure(groups):
     for ax, (name, runs) in zip(fig.axes, groups.items()):
         best = report.best_run(runs)
         (dots,) = ax.collections
-        assert len(dots.get_offsets()) == sum(len(h["fitness"]) for h in best.history)  # every candidate
+        assert len(dots.get_offsets()) == sum(len(h["train/fitness"]) for h in best.history)  # every candidate
         assert ax.get_ylabel() == "circliness" and name in ax.get_title()
 
 
@@ -102,8 +103,8 @@ def test_network_size_figure(groups):
     assert report.fig_network_size({"sym": groups["paper_symbolic/symbolic-cmaes"]}) is None
 
 
-def test_heldout_violins(groups):
-    fig = report.fig_heldout(groups)
+def test_test_violins(groups):
+    fig = report.fig_test(groups)
     (ax,) = fig.axes
     from matplotlib.collections import LineCollection, PathCollection, PolyCollection
 
@@ -112,10 +113,10 @@ def test_heldout_violins(groups):
     (means,) = [c for c in ax.collections if isinstance(c, LineCollection)]
     champions = [report.best_run(runs) for runs in groups.values()]
     mean_x = sorted(seg[0][0] for seg in means.get_segments())
-    assert mean_x == pytest.approx(sorted(np.mean(r.heldout["scores"]) for r in champions))
+    assert mean_x == pytest.approx(sorted(np.mean(r.test["scores"]) for r in champions))
     (dots,) = [c for c in ax.collections if isinstance(c, PathCollection)]
     assert sorted(dots.get_offsets()[:, 0]) == pytest.approx(sorted(r.final_best for r in champions))
-    assert ax.get_xlabel() == "circliness" and "6 held-out spawn seeds" in ax.get_title()
+    assert ax.get_xlabel() == "circliness" and "6 test spawns" in ax.get_title()
 
 
 def test_comparison_table_values(groups):
@@ -124,22 +125,26 @@ def test_comparison_table_values(groups):
         row = rows[name]
         finals = [r.final_best for r in runs]
         assert row["runs"] == 2
-        assert row["best_mean"] == pytest.approx(np.mean(finals)) and row["best_std"] == pytest.approx(np.std(finals))
-        assert row["best_median"] == pytest.approx(np.median(finals))
-        assert row["heldout_mean"] == pytest.approx(np.mean([r.heldout["mean"] for r in runs]))
+        assert row["train_mean"] == pytest.approx(np.mean(finals)) and row["train_std"] == pytest.approx(np.std(finals))
+        assert row["train_median"] == pytest.approx(np.median(finals))
+        assert row["test_runs"] == 2
+        assert row["test_mean"] == pytest.approx(np.mean([r.test["mean"] for r in runs]))
+        assert row["test_std"] == pytest.approx(np.std([r.test["mean"] for r in runs]))
+        assert row["validation_runs"] == 0  # no validation set
         assert row["wall_mean"] == pytest.approx(np.mean([r.summary["wall_seconds"] for r in runs]))
         hits = [r.epochs_to(0.95) for r in runs]
         assert row["reached_0.95"] == sum(h is not None for h in hits)
     md = report.markdown(list(rows.values()))
     sym = rows["paper_symbolic/symbolic-cmaes"]
-    assert f"| paper_symbolic/symbolic-cmaes | 2 | {sym['best_mean']:.4f} ± {sym['best_std']:.4f} |" in md
+    assert f"| paper_symbolic/symbolic-cmaes | 2 | {sym['train_mean']:.4f} ± {sym['train_std']:.4f} |" in md
     parsed = list(csv.DictReader(io.StringIO(report.to_csv(list(rows.values())))))
     assert [p["pipeline"] for p in parsed] == list(groups)
-    assert float(parsed[1]["best_mean"]) == pytest.approx(rows["paper_snn/snn-eons"]["best_mean"])
+    assert float(parsed[1]["train_mean"]) == pytest.approx(rows["paper_snn/snn-eons"]["train_mean"])
+    assert float(parsed[1]["test_mean"]) == pytest.approx(rows["paper_snn/snn-eons"]["test_mean"])
 
 
 def test_epochs_to_threshold():
-    history = [{"epoch": e, "best": b, "best_so_far": s, "fitness": [b]}
+    history = [{"epoch": e, "train/best": b, "train/best_so_far": s, "train/fitness": [b]}
                for e, b, s in [(1, 0.5, 0.5), (2, 0.96, 0.96), (3, 0.9, 0.96), (4, 0.985, 0.985)]]
     run = report.RunData(run_dir=None, name="x/s0", pipeline="x", seed=0, label="circliness", history=history)
     assert run.epochs_to(0.95) == 2 and run.epochs_to(0.98) == 4 and run.epochs_to(0.99) is None
@@ -152,6 +157,9 @@ def test_report_command_writes_figures_and_tables(sweep, tmp_path, capsys):
     report.main([str(root), f"out={out}", "mlflow=false"])
     printed = capsys.readouterr().out
     for name in report.FIGURES:
+        if name == "trials":  # a sampled sweep's figure only
+            assert not (out / f"{name}.png").exists() and not (out / "trials.csv").exists()
+            continue
         assert (out / f"{name}.png").stat().st_size > 1000 and (out / f"{name}.svg").is_file()
     table = (out / "comparison.md").read_text()
     assert "paper_snn/snn-eons" in table and "paper_symbolic/symbolic-cmaes" in table
@@ -207,33 +215,41 @@ def test_evaluate_names_never_collide_and_data_folders_stay_clean(sweep, tmp_pat
 
     _, dirs = sweep
     snn = dirs[2]
-    a = evaluate.default_output(snn / "best_genome.json", 100, 1, [])
-    b = evaluate.default_output(snn / "best_network.json", 100, 1, [])
-    c = evaluate.default_output(snn / "best_network.json", 100, 1, ["controller.pre=5"])
-    d = evaluate.default_output(snn / "best_network.json", 100, 5, [])
-    assert len({a, b, c, d}) == 4 and all(p.parent == snn for p in (a, b, c, d))
+    test = list(range(1, 101))
+    a = evaluate.default_output(snn / "best_genome.json", "test", test, [])
+    b = evaluate.default_output(snn / "best_network.json", "test", test, [])
+    c = evaluate.default_output(snn / "best_network.json", "test", test, ["controller.pre=5"])
+    d = evaluate.default_output(snn / "best_network.json", "custom", list(range(5, 105)), [])
+    e = evaluate.default_output(snn / "best_network.json", "custom", test, [])
+    f = evaluate.default_output(snn / "best_network.json", "custom", [1, 3, 100], [])  # same ends, other spawns
+    g = evaluate.default_output(snn / "best_network.json", "custom", [1, 2, 100], [])
+    assert len({a, b, c, d, e, f, g}) == 7 and all(p.parent == snn for p in (a, b, c, d, e, f, g))
+    assert a.name == "evaluation_best_genome_test_1-100.json"
     data = tmp_path / "data"
     data.mkdir()
     (data / "net.json").write_text((snn / "best_network.json").read_text())
     monkeypatch.chdir(tmp_path)
-    evaluate.main([f"genome={data / 'net.json'}", "seeds=3", "world.ticks=100", "fitness.window=50"])
+    evaluate.main([f"genome={data / 'net.json'}", "spawns=1..3", "world.ticks=100", "fitness.window=50"])
     assert list(data.iterdir()) == [data / "net.json"]  # nothing written into the data folder
     (out,) = (tmp_path / "outputs" / "evaluations").iterdir()
-    assert out.name.startswith("evaluation_net_3_") and len(json.loads(out.read_text())["scores"]) == 3
+    assert out.name.startswith("evaluation_net_custom_1-3_") and len(json.loads(out.read_text())["scores"]) == 3
 
 
-def test_heldout_in_summary(sweep):
+def test_test_scores_in_summary(sweep):
     _, dirs = sweep
     summary = json.loads((dirs[0] / "summary.json").read_text())
-    held = json.loads((dirs[0] / "heldout_6.json").read_text())
-    assert summary["heldout"]["seeds"] == 6 and summary["heldout"]["first_seed"] == 1
-    assert summary["heldout"]["mean"] == pytest.approx(np.mean(held["scores"]))
+    held = json.loads((dirs[0] / "test.json").read_text())
+    test = summary["best"]["test"]
+    assert test["seeds"] == 6 and test["first_seed"] == 1 and held["seeds"] == [1, 2, 3, 4, 5, 6]
+    assert test["mean"] == pytest.approx(np.mean(held["scores"]))
+    assert summary["spawns"]["test"] == "1..6" and "heldout" not in summary and "best_fitness" not in summary
     run = assembly.load_run(dirs[0])
     again = run.episode.run([run.genome], spawn_seeds=held["seeds"]).scores[0]
     assert np.allclose(again, held["scores"])  # the best controller, on exactly those spawns
 
 
-def test_eval_seeds_zero_turns_it_off(tmp_path):
-    run_dir = make_run(tmp_path, "run", [*PIPELINES["sym"], *TINY[:-1], "epochs=1", "eval_seeds=0"])
-    assert "heldout" not in json.loads((run_dir / "summary.json").read_text())
-    assert not list(run_dir.glob("heldout_*.json"))
+def test_an_empty_test_set_turns_it_off(tmp_path):
+    run_dir = make_run(tmp_path, "run", [*PIPELINES["sym"], *TINY[:-1], "epochs=1", "spawns.test=[]"])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert "test" not in summary["best"] and summary["spawns"]["test"] is None
+    assert not (run_dir / "test.json").exists()

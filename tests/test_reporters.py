@@ -31,7 +31,7 @@ TALLY = '''
             self._write(seed=int(run.cfg.seed), event="start")
 
         def on_epoch(self, run, record):
-            self._write(seed=int(run.cfg.seed), event="epoch", epoch=run.epoch, best=record["best"])
+            self._write(seed=int(run.cfg.seed), event="epoch", epoch=run.epoch, best=record["train/best"])
 
         def on_metrics(self, run, metrics, step):
             self._write(seed=int(run.cfg.seed), event="metrics", keys=sorted(metrics))
@@ -55,7 +55,7 @@ def plugin(tmp_path):
 @pytest.mark.slow
 def test_a_plugin_reporter_receives_every_epoch_of_a_sweeps_runs(tmp_path):
     out = tmp_path / "tally.jsonl"
-    r = run_cli(["-m", "seed=1,2", *TINY, "eval_seeds=2", "~reporter.mlflow", "+reporter=tally",
+    r = run_cli(["-m", "seed=1,2", *TINY, "spawns.test=1..2", "~reporter.mlflow", "+reporter=tally",
                  f"reporter.tally.path={out}", f"hydra.sweep.dir={tmp_path / 'sweep'}"],
                 cwd=tmp_path, env=plugin(tmp_path), timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -64,27 +64,27 @@ def test_a_plugin_reporter_receives_every_epoch_of_a_sweeps_runs(tmp_path):
         mine = [x for x in lines if x["seed"] == seed]
         assert [x["event"] for x in mine] == ["start", "epoch", "epoch", "epoch", "metrics", "finish", "close"]
         assert [x["epoch"] for x in mine if x["event"] == "epoch"] == [1, 2, 3]
-        assert mine[4]["keys"] == ["heldout_max", "heldout_mean", "heldout_median", "heldout_min", "heldout_std"]
+        assert mine[4]["keys"] == ["test/max", "test/mean", "test/median", "test/min", "test/std"]
         assert mine[-1]["status"] == "FINISHED"
         run = next(p.parent for p in (tmp_path / "sweep").rglob("summary.json")
                    if json.loads(p.read_text())["seed"] == seed)
         history = [json.loads(x) for x in (run / "history.jsonl").read_text().splitlines()]
-        assert [x["best"] for x in mine if x["event"] == "epoch"] == [h["best"] for h in history]
+        assert [x["best"] for x in mine if x["event"] == "epoch"] == [h["train/best"] for h in history]
 
 
 @pytest.mark.slow
 def test_reporter_list_picks_exactly_these(tmp_path):
     run = tmp_path / "run"
-    r = run_cli([*TINY, "eval_seeds=2", "figures=true", "reporter=[history,checkpoint]", f"hydra.run.dir={run}"],
+    r = run_cli([*TINY, "spawns.test=1..2", "figures=true", "reporter=[history,checkpoint]", f"hydra.run.dir={run}"],
                 cwd=tmp_path, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     names = {p.name for p in run.iterdir()}
     assert {"history.jsonl", "checkpoint.pkl", "best_genome.json", "summary.json"} <= names
     # no test scores, no figures, no tracking store, no lock or empty log left in a finished run
-    assert not names & {"heldout_2.json", "figures", ".swarmlab.lock", "swarmlab.log"}
+    assert not names & {"test.json", "figures", ".swarmlab.lock", "swarmlab.log"}
     assert not (tmp_path / "outputs" / "mlflow.db").exists()
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["reporters"] == ["history", "checkpoint"] and "heldout" not in summary
+    assert summary["reporters"] == ["history", "checkpoint"] and "test" not in summary["best"]
 
 
 def test_unknown_reporter_and_key_fail_in_one_line(tmp_path):

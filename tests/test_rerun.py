@@ -63,7 +63,7 @@ def test_history_without_checkpoint_starts_clean_and_marks_the_orphan(tmp_path):
     exp = c.get_experiment_by_name("swarmlab")
     orphan = c.create_run(exp.experiment_id, tags={"run_dir": str(d)}).info.run_id
     d.mkdir()
-    old = '{"epoch": 1, "best": 0.9}\n{"epoch": 2, "best": 0.95}\n{"epoch": 3, "be'
+    old = '{"epoch": 1, "train/best": 0.9}\n{"epoch": 2, "train/best": 0.95}\n{"epoch": 3, "tr'
     (d / "history.jsonl").write_text(old)
     (d / "best_genome.json").write_text('{"old": true}')
 
@@ -99,7 +99,7 @@ def test_resume_repairs_history_and_logs_every_step_once(tmp_path):
     assert stable(d) == straight  # re-run bit for bit, whole lines only
     (run,) = runs_of(tmp_path, d)
     c = client(tmp_path)
-    for key in ("best", "best_so_far", "mean"):
+    for key in ("train/best", "train/best_so_far", "train/mean"):
         assert [m.step for m in sorted(c.get_metric_history(run.info.run_id, key), key=lambda m: m.step)] == [1, 2, 3, 4]
     assert run.info.status == "FINISHED"
 
@@ -137,7 +137,7 @@ def test_failed_resume_leaves_the_directory_as_it_was(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resumes(tmp_path, sig):
     d = tmp_path / "run"
-    args = TINY + ["epochs=100000", "checkpoint_every=1", "world.spawn_seeds=[0,1,2]", f"hydra.run.dir={d}"]
+    args = TINY + ["epochs=100000", "checkpoint_every=1", "spawns.train=0..2", f"hydra.run.dir={d}"]
     proc = subprocess.Popen([sys.executable, "-m", "swarmlab", *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
@@ -169,5 +169,5 @@ def test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resume
     c = client(tmp_path)
     (run,) = runs_of(tmp_path, d)
     assert run.info.status == "FINISHED"
-    steps = sorted(m.step for m in c.get_metric_history(run.info.run_id, "best"))
+    steps = sorted(m.step for m in c.get_metric_history(run.info.run_id, "train/best"))
     assert steps == list(range(1, stop + 1))

@@ -11,7 +11,7 @@ import pytest
 from conftest import run_cli
 
 PIPELINES = {
-    "symbolic-cmaes": ["world.spawn_seeds=[0,1,2,3]", "epochs=14", "optimizer.sigma0=0.3"],
+    "symbolic-cmaes": ["spawns.train=0..3", "spawns.test=4..103", "epochs=14", "optimizer.sigma0=0.3"],
     "snn-eons": ["experiment=paper_snn", "optimizer.population_size=24", "epochs=14", "world.ticks=600",
                  "fitness.window=300"],
 }
@@ -55,7 +55,7 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, pipeline):
     assert (killed / "best_genome.json").read_text() == (straight / "best_genome.json").read_text()
     a = json.loads((killed / "summary.json").read_text())
     b = json.loads((straight / "summary.json").read_text())
-    assert (a["best_fitness"], a["epochs"], a["stop_reason"]) == (b["best_fitness"], b["epochs"], b["stop_reason"])
+    assert (a["best"], a["epochs"], a["stop_reason"]) == (b["best"], b["epochs"], b["stop_reason"])
 
     # MLflow: one run, continued
     from mlflow.tracking import MlflowClient
@@ -65,7 +65,7 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, pipeline):
     runs = client.search_runs(exp.experiment_id, filter_string=f"tags.run_dir = '{killed}'")
     assert len(runs) == 1 and runs[0].info.status == "FINISHED"
     # exactly one point per epoch: the epochs re-run after the checkpoint are not logged again
-    for key in ("best", "mean", "best_so_far"):
+    for key in ("train/best", "train/mean", "train/best_so_far"):
         steps = sorted(m.step for m in client.get_metric_history(runs[0].info.run_id, key))
         assert steps == list(range(1, a["epochs"] + 1)), key
 

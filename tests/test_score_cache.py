@@ -72,14 +72,14 @@ def test_networks_keyed_by_everything_the_kernel_sees():
 
 def test_runs_are_the_same_with_and_without_the_cache(tmp_path):
     """EONS keeps elites and unmutated children: the cache serves them, the history is identical."""
-    common = ["experiment=paper_snn", "epochs=4", "~reporter.mlflow", "figures=false", "progress=false", "eval_seeds=0",
+    common = ["experiment=paper_snn", "epochs=4", "~reporter.mlflow", "figures=false", "progress=false", "spawns.test=[]",
               "optimizer.population_size=20", *SHORT]
     hist = {}
     for flag in ("true", "false"):
         (tmp_path / flag).mkdir()
         Experiment(compose([*common, f"cache_scores={flag}"]), tmp_path / flag).run()
         hist[flag] = [json.loads(line) for line in (tmp_path / flag / "history.jsonl").read_text().splitlines()]
-    assert [h["fitness"] for h in hist["true"]] == [h["fitness"] for h in hist["false"]]
+    assert [h["train/fitness"] for h in hist["true"]] == [h["train/fitness"] for h in hist["false"]]
     assert [h["episodes"] for h in hist["true"]] == [h["episodes"] for h in hist["false"]] == [20] * 4
     assert sum(h["cached"] for h in hist["true"]) > 0 and "cached" not in hist["false"][0]
 

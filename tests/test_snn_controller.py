@@ -70,11 +70,11 @@ def test_population_of_networks_in_one_batch(seven, shared_data):
 
 def test_evaluate_replays_a_tennlab_network(tmp_path):
     out = tmp_path / "ev.json"  # the authors' network, by its short name (it ships with the package)
-    r = run_cli(["genome=authors_mill_7node", "seeds=3", "controller.pre=5",
+    r = run_cli(["genome=authors_mill_7node", "spawns=1..3", "controller.pre=5",
                  f"output={out}"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     assert r.returncode == 0, r.stderr
     ev = json.loads(out.read_text())
-    assert ev["controller"] == "snn" and min(ev["scores"]) > 0.95
+    assert ev["controller"] == "snn" and ev["seeds"] == [1, 2, 3] and min(ev["scores"]) > 0.95
 
 
 def test_malformed_network_one_line(tmp_path, shared_data):
@@ -82,7 +82,7 @@ def test_malformed_network_one_line(tmp_path, shared_data):
     data["Edges"][0]["to"] = 99
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(data))
-    r = run_cli([f"genome={bad}", "seeds=2"], cwd=tmp_path, module="swarmlab.tools.evaluate")
+    r = run_cli([f"genome={bad}", "spawns=1..2"], cwd=tmp_path, module="swarmlab.tools.evaluate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode != 0 and len(lines) == 1 and "bad.json" in lines[0] and "99" in lines[0]
 

@@ -86,9 +86,25 @@ def test_optuna_sweep_six_trials(tmp_path):
     assert all(x.info.status == "FINISHED" for x in runs)
     sigmas = {x.data.params["optimizer.sigma0"] for x in children}
     assert len(sigmas) == 6  # Optuna drew a new sigma0 per trial
-    best = max(x.data.metrics["best_so_far"] for x in children)
+    assert all(x.data.tags["objective"] == "train" for x in children)  # no validation set: auto is train
+    assert all(x.data.metrics["objective"] == x.data.metrics["best/train"] for x in children)
+    best = max(x.data.metrics["objective"] for x in children)
+    assert best == max(x.data.metrics["train/best_so_far"] for x in children)
     optimization = next(tmp_path.glob("outputs/sweeps/*/*/optimization_results.yaml")).read_text()
     assert f"{best:.6f}"[:6] in optimization  # Optuna saw what each trial's task returned
+    # the study on the parent run
+    from mlflow.tracking import MlflowClient
+
+    (parent,) = parents
+    c = MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    parent = c.get_run(parent.info.run_id)
+    params = parent.data.params
+    assert params["study.objective"] == "train" and params["study.direction"] == "maximize"
+    assert params["study.trials"] == "6" and {"best.optimizer.sigma0", "best.optimizer.popsize"} <= set(params)
+    assert parent.data.metrics["best_value"] == pytest.approx(best)
+    assert {"study/trials.json", "study/trials.csv"} <= {a.path for a in c.list_artifacts(parent.info.run_id, "study")}
+    trials = json.loads(open(c.download_artifacts(parent.info.run_id, "study/trials.json", str(tmp_path))).read())
+    assert len(trials["run_id"]) == 6 and max(trials["objective_value"]) == pytest.approx(best)
 
 
 def test_a_crashed_sweep_leaves_no_run_running(tmp_path):

@@ -27,14 +27,19 @@ def test_run_records_params_tags_metrics_artifacts(tmp_path):
     assert run.data.params["world.n_agents"] == "10" and run.data.params["optimizer.popsize"] == "6"
     assert run.data.tags["controller"] == "symbolic" and run.data.tags["optimizer"] == "cmaes"
     assert run.data.tags["seed"] == "2" and "mlflow.source.git.commit" in run.data.tags
-    best = c.get_metric_history(run.info.run_id, "best")
+    best = c.get_metric_history(run.info.run_id, "train/best")
     assert [m.step for m in best] == [1, 2, 3]
-    for key in ("mean", "min", "max", "best_so_far", "epoch_seconds"):
+    for key in ("train/mean", "train/min", "train/max", "train/best_so_far", "epoch_seconds"):
         assert len(c.get_metric_history(run.info.run_id, key)) == 3
     arts = {a.path for a in c.list_artifacts(run.info.run_id)}
     assert {"history.jsonl", "best_genome.json", "summary.json", ".hydra", "figures"} <= arts
     local = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
-    assert run.data.metrics["best_so_far"] == pytest.approx(local["best_fitness"])
+    assert run.data.metrics["train/best_so_far"] == pytest.approx(local["best"]["train"])
+    # the run's best under the name of its set, and what a sweeper would be given
+    assert run.data.metrics["best/train"] == pytest.approx(local["best"]["train"]) and "best/validation" not in run.data.metrics
+    assert run.data.metrics["objective"] == pytest.approx(local["objective"]["value"])
+    assert run.data.tags["objective"] == "train" and run.data.tags["best.selected_on"] == "train"
+    assert not any(k in run.data.metrics for k in ("best", "best_so_far", "raced", "raced_best"))
 
 
 def test_joblib_multirun_on_fresh_store_records_parent_and_children(tmp_path):

@@ -7,7 +7,7 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from swarmlab.core.errors import check
+from swarmlab.core.errors import ConfigError, check
 from swarmlab.run.spawns import SpawnsConfig
 
 OBJECTIVES = ("auto", "validation", "train")
@@ -49,6 +49,12 @@ class SwarmlabConfig:
         check(self.epochs >= 1, "epochs", "a positive integer", self.epochs)
         check(self.max_episodes >= 0, "max_episodes", "a non-negative integer (0: no limit)", self.max_episodes)
         if isinstance(self.spawns, dict):
+            import dataclasses
+
+            known = {f.name for f in dataclasses.fields(SpawnsConfig)}
+            for key in self.spawns:
+                if key not in known:  # `+spawns.KEY`: Hydra's struct check lets an added key through
+                    raise ConfigError(f"spawns.{key}: unknown key; spawns has {', '.join(sorted(known))}")
             self.spawns = SpawnsConfig(**self.spawns)
         check(self.patience >= 0, "patience", "a non-negative number of epochs (0: never)", self.patience)
         check(self.objective in OBJECTIVES, "objective",

@@ -328,7 +328,7 @@ class Experiment:
         reporter's), the spawn sets, and the objective a sweeper reads (`objective`)."""
         best = self.best.record()
         if self.best.genome is None:  # no candidate reached spawns.validate_min: the optimiser's best
-            best.update(selected_on="train", train=float(self.optimizer.best[1]), epoch=self.epoch)
+            best.update(selected_on="train", train=float(self.optimizer.best[1]), epoch=None)  # epoch not kept
         name = self.settings.objective
         if name == "auto":
             name = best["selected_on"]

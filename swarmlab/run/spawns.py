@@ -46,7 +46,8 @@ MAX_SET = 100_000  # spawns in one set: each is one episode per scored candidate
 _EPOCH_SALT = 0x5BA1
 _RANGE = re.compile(r"^\s*(\d+)\s*\.\.\s*(\d+)\s*$")
 # keys of earlier versions, and where their meaning lives now
-MOVED = {"world.spawn_seeds": "spawns.train", "spawns_per_epoch": "spawns.per_epoch",
+MOVED = {"world.spawn_seeds": "spawns.train", "spawns.race_top": "spawns.validate_top with spawns.race=true",
+         "spawns.race_min": "spawns.validate_min", "spawns.race_spawns": "spawns.validation (a set)", "spawns_per_epoch": "spawns.per_epoch",
          "eval_seeds": "spawns.test (a set: 1..100)", "race_top": "spawns.validate_top with spawns.race=true",
          "race_min": "spawns.validate_min", "race_spawns": "spawns.validation (a set)",
          "race_fixed": "spawns.validation (always fixed)"}

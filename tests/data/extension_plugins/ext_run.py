@@ -77,7 +77,7 @@ class Events(Reporter):
         self._write(event="start", seed=int(run.cfg.seed))
 
     def on_epoch(self, run, record):
-        self._write(event="epoch", epoch=run.epoch, best=record["best"])
+        self._write(event="epoch", epoch=run.epoch, best=record["train/best"])
 
     def on_finish(self, run, summary):
         self._write(event="finish", epochs=summary["epochs"])
