@@ -30,8 +30,33 @@ def source_key() -> str:
     return h.hexdigest()[:16]
 
 
+@functools.cache
+def cpu_key() -> str:
+    """This machine's CPU model and instruction-set flags, as a folder name. numba compiles for
+    the host CPU; on a filesystem shared by nodes of several CPU models each model gets a cache
+    folder of its own, so nodes neither load machine code built for another CPU nor rewrite
+    one index side by side."""
+    import platform
+    import re
+
+    model, flags = platform.machine() or "cpu", ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("model name", "Model", "cpu model") and model == (platform.machine() or "cpu"):
+                    model = value.strip()
+                elif key in ("flags", "Features") and not flags:
+                    flags = " ".join(sorted(value.split()))
+    except OSError:
+        model = platform.processor() or model
+    slug = re.sub(r"[^A-Za-z0-9]+", "-", model).strip("-")[:48] or "cpu"
+    return f"{slug}-{hashlib.sha256(flags.encode()).hexdigest()[:8]}"
+
+
 if "NUMBA_CACHE_DIR" not in os.environ:
-    os.environ["NUMBA_CACHE_DIR"] = str(cache_root() / "numba" / source_key())
+    os.environ["NUMBA_CACHE_DIR"] = str(cache_root() / "numba" / source_key() / cpu_key())
     if "numba" in sys.modules:  # imported before us: point its config there too
         import numba
 

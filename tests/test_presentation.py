@@ -271,7 +271,7 @@ def test_genome_file_checks_are_the_controllers():
 
 
 def test_cost_estimate_is_the_controllers():
-    """The preflight estimate with the controller's own part: the numbers of the former formula."""
+    """The preflight estimate with the controller's own part, linear in the agents."""
     import os
 
     from swarmlab.run import validate
@@ -285,11 +285,11 @@ def test_cost_estimate_is_the_controllers():
     lanes = max(n, int(registry.controllers.entry("snn").cls.lanes) // n * n)
     per_job = n * 100 * 8 + (lanes + 15) // 16 * 16 * neurons * 300 * 4
     memory = 2 * pop * spawns * ticks * 2 * 8 + ticks * n * 4 * 8 + pop * 2048 + pop * neurons * 64 + per_job * cores
-    work = pop * spawns * ticks * (1.5e-8 * n * n + 2e-9 * n * neurons * cycles)
+    work = pop * spawns * ticks * n * (validate.AGENT_TICK_SECONDS + 2e-9 * neurons * cycles)
     assert est["memory"] == memory and est["seconds"] == pytest.approx(work / cores, rel=1e-12)
     plain = validate.estimate(assembly.component_configs(assembly.compose([])))
-    assert plain["seconds"] == pytest.approx(plain["population"] * plain["spawns"] * plain["ticks"] * 1.5e-8
-                                             * plain["agents"] ** 2 / cores, rel=1e-12)
+    assert plain["seconds"] == pytest.approx(plain["population"] * plain["spawns"] * plain["ticks"]
+                                             * validate.AGENT_TICK_SECONDS * plain["agents"] / cores, rel=1e-12)
 
 
 def test_world_checks_its_own_room():

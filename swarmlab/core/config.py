@@ -33,6 +33,7 @@ class SwarmlabConfig:
     eval_seeds: int = 100  # held-out spawn seeds the best controller is scored on at the end (0: off)
     animate: bool = False  # render the best controller to animation.mp4 at the end
     verbose: bool = False  # let third-party INFO lines through to the terminal
+    check_resources: bool = True  # refuse an epoch that cannot fit where it runs (swarmlab/run/validate.py)
     world: Any = MISSING
     dynamics: Any = MISSING
     sensor: Any = MISSING

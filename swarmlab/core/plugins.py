@@ -95,12 +95,22 @@ def load_plugins() -> list[str]:
     _export(dirs)
     for d in dirs:
         check_conf(d / "conf")
-        for item in sorted(d.iterdir()):
-            if item.name.startswith(("_", ".")) or item.name == "conf":
-                continue
-            if item.suffix == ".py" or (item / "__init__.py").is_file():
-                name = item.stem
-                _import(name, str(item), lambda name=name: importlib.import_module(name))
+        load_dir(d)
+    return sorted(_LOADED)
+
+
+def load_dir(d: Path) -> list[str]:
+    """Import the plugins of one more directory (a dask worker's copy of the submitting
+    process's plugins: `swarmlab.components.evaluators.ShipPlugins`); a module of a name
+    already loaded is kept."""
+    d = Path(d).resolve()
+    _export([d])
+    for item in sorted(d.iterdir()):
+        if item.name.startswith(("_", ".")) or item.name == "conf":
+            continue
+        if item.suffix == ".py" or (item / "__init__.py").is_file():
+            name = item.stem
+            _import(name, str(item), lambda name=name: importlib.import_module(name))
     return sorted(_LOADED)
 
 

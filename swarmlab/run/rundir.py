@@ -36,7 +36,7 @@ LOCK = ".swarmlab.lock"
 NOT_OUTPUTS = (".hydra", LOCK, "abandoned", "swarmlab.log")
 # config keys that may change between the start of a run and its resume
 RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
-                  "reporter", "evaluator"}
+                  "reporter", "evaluator", "check_resources"}
 
 
 def checkpoint_path(resume: Any) -> Path:

@@ -8,8 +8,12 @@
   optimiser / controller pair, and the checks that need two groups at once (fitness
   window within the episode, agents that fit in the spawn square, positions that stay
   representable);
-- resources: the memory an epoch needs, from agents x ticks x population x spawn seeds
-  (and the compiled work per tick), against this machine's available memory;
+- evaluator: its own quick checks (a dask scheduler that answers);
+- resources: the memory and time an epoch needs, from agents x ticks x population x spawn
+  seeds (linear in the agents: `AGENT_TICK_SECONDS`, and the controller's own cost), against
+  where the work runs: a cluster's workers (`evaluator=dask evaluator.address=...`, a
+  SLURM-backed cluster), the launcher's node (`hydra/launcher=slurm`), else this machine;
+  `check_resources=false` skips this check;
 - store: the tracking URI's scheme, a SQLite file that is a directory, not a database or
   under a file, and an artifact location under a file, all without contacting MLflow;
 - resume / run directory: `resume=` names a readable checkpoint, a finished run
@@ -31,8 +35,10 @@ from swarmlab.core.files import check_creatable
 
 # what a sane single epoch may take on this machine before it is refused (it would look like a hang)
 MAX_EPOCH_SECONDS = 24 * 3600.0
-# rough cost of the compiled episode: seconds per agent pair per tick (the controller adds its own: `cost`)
-PAIR_TICK_SECONDS = 1.5e-8
+# the compiled episode's cost on one core, per agent and tick, for the symbolic controller (a
+# network controller adds its own: `cost`); linear in the agents from 36 on (the cell-list grid),
+# measured by bench/bench_cost_model.py (bench/RESULTS.md) and rounded up
+AGENT_TICK_SECONDS = 1.0e-6
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
 
 
@@ -102,7 +108,7 @@ def check_run_values(cfg: DictConfig) -> None:
         raise
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
-    for key in ("progress", "figures", "race_fixed"):
+    for key in ("progress", "figures", "race_fixed", "check_resources"):
         if key in cfg and not isinstance(cfg.get(key), bool):
             raise ConfigError(f"{key}: expected true or false, got {cfg.get(key)!r}")
 
@@ -161,8 +167,12 @@ def population_of(opt: Any) -> tuple[str, int]:
     return "optimizer", 1
 
 
-def estimate(configs: dict[str, Any]) -> dict[str, Any]:
-    """Memory (bytes) and compiled work (seconds on all cores) of one epoch, from the run's sizes."""
+def estimate(configs: dict[str, Any], cores: int | None = None) -> dict[str, Any]:
+    """Memory (bytes) and compiled work of one epoch, from the run's sizes. `host_memory` is
+    what the process that runs the loop holds (every episode's fitness series, the genomes, the
+    recorded episode); `task_memory` what one episode task holds where it runs; `core_seconds`
+    the compiled work on one core, linear in agents x ticks (the cell-list grid from 36 agents:
+    `AGENT_TICK_SECONDS`, plus the controller's own part)."""
     from swarmlab.core import registry
 
     world = registry.worlds.build(configs["world"])
@@ -175,17 +185,18 @@ def estimate(configs: dict[str, Any]) -> dict[str, Any]:
     reduce_tmp = series  # the fitness reduction and the result copies
     trajectory = ticks * n * 4 * 8  # the recorded episode of the figure
     genomes = pop * 2048  # a genome, its history entry and the optimiser's bookkeeping
-    cores = os.cpu_count() or 1
+    cores = cores or os.cpu_count() or 1
     per_job = n * 100 * 8  # an episode's arrays, the sensor's grid and the collisions' neighbour list
     controller_cls = registry.controllers.entry(configs["controller"].name).cls
     cost = getattr(controller_cls, "cost", None)  # the controller's own part (a network's processor state)
     cost = cost(configs, n) if cost is not None else {}
     per_job += int(cost.get("task_bytes", 0))
     genomes += pop * int(cost.get("genome_bytes", 0))
-    memory = series + reduce_tmp + trajectory + genomes + per_job * cores
-    work = jobs * ticks * (PAIR_TICK_SECONDS * n * n + n * float(cost.get("agent_tick_seconds", 0.0)))
-    return {"memory": memory, "seconds": work / cores, "population_key": pop_key, "population": pop,
-            "agents": n, "ticks": ticks, "spawns": spawns}
+    host = series + reduce_tmp + trajectory + genomes
+    work = jobs * ticks * n * (AGENT_TICK_SECONDS + float(cost.get("agent_tick_seconds", 0.0)))
+    return {"memory": host + per_job * cores, "host_memory": host, "task_memory": per_job, "core_seconds": work,
+            "seconds": work / cores, "population_key": pop_key, "population": pop, "agents": n, "ticks": ticks,
+            "spawns": spawns}
 
 
 def _size(b: float) -> str:
@@ -196,21 +207,69 @@ def _size(b: float) -> str:
     return f"{b:.3g} PB"
 
 
-def check_resources(configs: dict[str, Any]) -> None:
-    est = estimate(configs)
+def launcher_node(cfg: DictConfig | None) -> dict[str, Any] | None:
+    """The node a batch launcher runs each job on (hydra-submitit's SLURM launcher: its
+    cpus_per_task and mem_gb), or None when jobs run on this machine."""
+    try:
+        launcher = cfg.hydra.launcher if cfg is not None and "hydra" in cfg else None
+        target = str(launcher.get("_target_", "")) if launcher is not None else ""
+    except Exception:
+        return None
+    if "SlurmLauncher" not in target:
+        return None
+    cores = int(launcher.get("cpus_per_task") or 1) * int(launcher.get("tasks_per_node") or 1)
+    mem_gb = launcher.get("mem_gb")
+    return {"cores": cores, "memory": None if mem_gb is None else float(mem_gb) * 1e9, "task_memory": None,
+            "where": f"a SLURM node of hydra.launcher.cpus_per_task = {launcher.get('cpus_per_task')}"}
+
+
+def capacity(configs: dict[str, Any], cfg: DictConfig | None = None) -> dict[str, Any]:
+    """Where the epoch's episodes run: cores, the memory of the process that runs the loop, and
+    the memory of one worker (`task_memory`, None: the same machine). The evaluator says
+    (`capacity` of its class: a dask cluster's workers, the jobs of a SLURM-backed cluster),
+    else the launcher's node, else this machine."""
+    from swarmlab.core import registry
+
+    ev = configs["evaluator"]
+    node = launcher_node(cfg)
+    host = node or {"cores": os.cpu_count() or 1, "memory": available_memory(), "task_memory": None,
+                    "where": "this machine"}
+    own = getattr(registry.evaluators.entry(ev.name).cls, "capacity", None)
+    place = own(ev) if own is not None else None
+    if not place:
+        return dict(host)
+    out = dict(host)
+    out.update({k: v for k, v in place.items() if v is not None or k == "task_memory"})
+    if place.get("on_host"):  # a pool on the node that runs the loop: its cores, the node's memory
+        out["where"] = f"{place['where']} on {host['where']}"
+    return out
+
+
+def check_resources(configs: dict[str, Any], cfg: DictConfig | None = None) -> None:
+    place = capacity(configs, cfg)
+    cores = place.get("cores")
+    est = estimate(configs, cores)
     sizes = (f"{est['population_key']} = {est['population']} x world.spawn_seeds: {est['spawns']} x "
              f"world.ticks = {est['ticks']} x world.n_agents = {est['agents']}")
     # name the biggest factor first: that is what the user will want to lower
     factors = {est["population_key"]: est["population"] * est["spawns"], "world.ticks": est["ticks"],
-               "world.n_agents": est["agents"] ** 2}
+               "world.n_agents": est["agents"]}
     field = max(factors, key=factors.get)
-    avail = available_memory()
-    if est["memory"] > 0.8 * avail:
-        raise ConfigError(f"{field}: an epoch of {sizes} needs about {_size(est['memory'])} of memory; "
-                          f"this machine has {_size(avail)} available")
-    if est["seconds"] > MAX_EPOCH_SECONDS:
+    skip = "; check_resources=false runs it anyway"
+    if place.get("task_memory") is None:  # the episodes run beside the loop: one budget for both
+        need, have = est["memory"], place.get("memory")
+    else:
+        need, have = est["host_memory"], available_memory()  # the loop's process here; each task on a worker
+        if est["task_memory"] > 0.8 * place["task_memory"]:
+            raise ConfigError(f"world.n_agents: one episode of {est['agents']} agents needs about "
+                              f"{_size(est['task_memory'])}; a worker of {place['where']} has "
+                              f"{_size(place['task_memory'])}{skip}")
+    if have is not None and need > 0.8 * have:
+        raise ConfigError(f"{field}: an epoch of {sizes} needs about {_size(need)} of memory; "
+                          f"{place['where']} has {_size(have)} available{skip}")
+    if cores and est["seconds"] > MAX_EPOCH_SECONDS:
         raise ConfigError(f"{field}: an epoch of {sizes} would take about {est['seconds'] / 3600:.3g} h on "
-                          f"{os.cpu_count()} cores (at most {MAX_EPOCH_SECONDS / 3600:g} h)")
+                          f"{cores} cores of {place['where']} (at most {MAX_EPOCH_SECONDS / 3600:g} h){skip}")
 
 
 # ---------------------------------------------------------------------------------------------- store
@@ -257,7 +316,11 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
     check_run_values(cfg)
     configs = component_configs(cfg)
     check_consistency(configs)
-    check_resources(configs)
+    ev_check = getattr(registry.evaluators.entry(configs["evaluator"].name).cls, "check", None)  # optional
+    if ev_check is not None:
+        ev_check(configs["evaluator"])  # a cluster's scheduler answers
+    if cfg.get("check_resources", True):
+        check_resources(configs, cfg)
     for reporter in (configs.get("reporter") or {}).values():  # each reporter's own quick checks (a store)
         check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)  # optional (contract)
         if check is not None:

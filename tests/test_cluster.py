@@ -1,0 +1,229 @@
+"""Clusters started outside swarmlab: a `dask scheduler` and `dask worker` processes of their own,
+in a working directory without ./plugins, and dask-jobqueue's job cluster (the SLURM path run
+as local processes). Plugins reach the workers through the evaluator, failures end in one line."""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import ROOT, SMOKE, run_cli
+from helpers import episode_for
+
+from swarmlab.core import registry
+from swarmlab.core.errors import ConfigError
+
+distributed = pytest.importorskip("distributed")
+
+
+def _worker_env() -> dict:
+    """A worker's environment: swarmlab importable, no plugin directory anywhere."""
+    env = {k: v for k, v in os.environ.items() if k not in ("SWARMLAB_PLUGINS", "PYTHONPATH")}
+    env["PYTHONPATH"] = str(ROOT)
+    return env
+
+
+class Cluster:
+    """`python -m dask scheduler` and `python -m dask worker` processes in `where`."""
+
+    def __init__(self, where, workers=(2,)):
+        self.where = where
+        self.where.mkdir(parents=True, exist_ok=True)
+        self.procs = []
+        sched_file = where / "scheduler.json"
+        self.scheduler = self._start(["scheduler", "--host", "127.0.0.1", "--port", "0",
+                                      "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(sched_file)])
+        for _ in range(600):
+            if sched_file.is_file() and sched_file.stat().st_size:
+                try:
+                    self.address = json.loads(sched_file.read_text())["address"]
+                    break
+                except ValueError:
+                    pass
+            time.sleep(0.1)
+        else:
+            raise RuntimeError("the scheduler did not start")
+        self.workers = [self.add_worker(n) for n in workers]
+        with distributed.Client(self.address, timeout=60) as c:
+            c.wait_for_workers(len(self.workers), timeout=120)
+
+    def _start(self, args):
+        log = open(self.where / f"{args[0]}-{len(self.procs)}.log", "w")
+        p = subprocess.Popen([sys.executable, "-m", "dask", *args], cwd=self.where, env=_worker_env(),
+                             stdout=log, stderr=subprocess.STDOUT)
+        self.procs.append(p)
+        return p
+
+    def add_worker(self, nthreads):
+        return self._start(["worker", self.address, "--nthreads", str(nthreads), "--no-dashboard",
+                            "--no-nanny", "--local-directory", str(self.where / "work")])
+
+    def kill(self, proc):
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+
+    def n_workers(self):
+        with distributed.Client(self.address, timeout=30) as c:
+            return len(c.scheduler_info(n_workers=-1)["workers"])
+
+    def close(self):
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    c = Cluster(tmp_path / "cluster")
+    yield c
+    c.close()
+
+
+def _first_fitness(run_root):
+    return json.loads(next(run_root.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["fitness"]
+
+
+def test_a_plugin_component_on_workers_started_by_hand(tmp_path, cluster):
+    """fitness=aggregation (plugins/) against an external scheduler whose worker has no plugin
+    path: the evaluator ships the plugins; the fitnesses are the local evaluator's to the bit."""
+    args = [*SMOKE, "fitness=aggregation", "optimizer.popsize=6"]
+    env = {"SWARMLAB_PLUGINS": str(ROOT / "plugins")}
+    fitness = {}
+    for name, extra in (("local", []), ("dask", ["evaluator=dask", f"evaluator.address={cluster.address}"])):
+        d = tmp_path / name
+        d.mkdir()
+        r = run_cli([*args, *extra], cwd=d, env=env, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        fitness[name] = _first_fitness(d)
+    assert fitness["dask"] == fitness["local"]
+    from swarmlab import cache_root
+
+    assert list(cache_root().glob("plugins/*/aggregation.py"))  # shipped to the worker, not found by it
+
+
+def test_every_worker_thread_gets_a_chunk(cluster):
+    ep, _ = episode_for(["world.ticks=100", "fitness.window=50"])
+    genomes = list(np.random.default_rng(3).uniform(size=(8, 4)))
+    local = registry.evaluators.build({"name": "local"}).evaluate(ep, genomes)
+    dask = registry.evaluators.build({"name": "dask", "address": cluster.address})
+    try:
+        assert dask._n_chunks() == 2  # one 2-thread worker: two chunks without evaluator.chunks
+        remote = dask.evaluate(ep, genomes)
+    finally:
+        dask.close()
+    assert np.array_equal(local.scores, remote.scores) and np.array_equal(local.series, remote.series)
+
+
+def _closed_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_unreachable_scheduler_is_one_line_and_no_run_directory(tmp_path):
+    t = time.monotonic()
+    r = run_cli([*SMOKE, "evaluator=dask", f"evaluator.address=tcp://127.0.0.1:{_closed_port()}",
+                 "evaluator.timeout=3"], cwd=tmp_path)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
+    assert "evaluator.address: no dask scheduler answers at tcp://127.0.0.1:" in lines[0]
+    assert not (tmp_path / "outputs").exists()
+    assert time.monotonic() - t < 120  # not a hang (the connect itself is refused at once)
+
+
+def test_cluster_that_lost_all_workers_is_one_line(cluster):
+    ep, _ = episode_for(["world.ticks=60", "fitness.window=30"])
+    genomes = list(np.random.default_rng(0).uniform(size=(4, 4)))
+    dask = registry.evaluators.build({"name": "dask", "address": cluster.address, "timeout": 3})
+    try:
+        for w in cluster.workers:
+            cluster.kill(w)
+        for _ in range(300):
+            if not cluster.n_workers():
+                break
+            time.sleep(0.1)
+        with pytest.raises(ConfigError, match="lost all its workers and none came back within evaluator.timeout = 3 s"):
+            dask.evaluate(ep, genomes)
+    finally:
+        dask.close()
+
+
+def test_one_worker_killed_mid_epoch_is_survived(tmp_path):
+    c = Cluster(tmp_path / "cluster", workers=(1, 1))
+    try:
+        ep, _ = episode_for(["world.ticks=1500", "fitness.window=100"])
+        genomes = list(np.random.default_rng(1).uniform(size=(16, 4)))
+        local = registry.evaluators.build({"name": "local"}).evaluate(ep, genomes)
+        dask = registry.evaluators.build({"name": "dask", "address": c.address, "chunks": 8})
+        try:
+            dask.evaluate(ep, genomes[:2])  # both workers have compiled the kernel
+            import threading
+
+            killer = threading.Timer(0.5, c.kill, args=(c.workers[0],))
+            killer.start()
+            remote = dask.evaluate(ep, genomes)
+            killer.join()
+        finally:
+            dask.close()
+        assert np.array_equal(local.scores, remote.scores)
+    finally:
+        c.close()
+
+
+def test_the_local_cluster_serves_no_dashboard_on_8787():
+    """dashboard_address=None is not "off": the scheduler's HTTP server then takes the default
+    port 8787 on every interface. The evaluator's LocalCluster binds it to loopback, port 0."""
+    dask = registry.evaluators.build({"name": "dask", "n_workers": 1})
+    try:
+        sockets = dask.cluster.scheduler.http_server._sockets.values()
+        bound = [s.getsockname()[:2] for s in sockets]
+        assert bound and all(host == "127.0.0.1" and port != 8787 for host, port in bound), bound
+    finally:
+        dask.close()
+
+
+def test_jobqueue_cluster_matches_local():
+    """evaluator.cluster=jobqueue_local: dask-jobqueue's job scripts run as local processes, the
+    path a SLURMCluster takes (one job per worker, the environment in the script)."""
+    pytest.importorskip("dask_jobqueue")
+    ep, _ = episode_for(["world.ticks=100", "fitness.window=50", "fitness=aggregation"])
+    genomes = list(np.random.default_rng(2).uniform(size=(6, 4)))
+    local = registry.evaluators.build({"name": "local"}).evaluate(ep, genomes)
+    dask = registry.evaluators.build({"name": "dask", "cluster": "jobqueue_local", "n_workers": 2, "timeout": 120,
+                                      "jobqueue": {"memory": "2GB"}})
+    try:
+        dask.client.wait_for_workers(2, timeout=120)
+        assert sys.executable in dask.cluster.job_script()
+        remote = dask.evaluate(ep, genomes)
+    finally:
+        dask.close()
+    assert np.array_equal(local.scores, remote.scores)
+
+
+def test_slurm_job_script_carries_the_environment():
+    """A SLURM job's script sets what the worker needs itself: this Python, numba's threads
+    and the shared numba cache (keyed per CPU model by every process that reads it)."""
+    dask_jobqueue = pytest.importorskip("dask_jobqueue")
+    from swarmlab.components.evaluators import DaskConfig, jobqueue_kwargs
+
+    cfg = DaskConfig(cluster="slurm", threads_per_job=4, cache_dir="/shared/numba cache",
+                     jobqueue={"cores": 8, "memory": "16GB", "walltime": "01:00:00", "queue": "cpu"})
+    cluster = dask_jobqueue.SLURMCluster(**jobqueue_kwargs(cfg))
+    try:
+        script = cluster.job_script()
+    finally:
+        cluster.close()
+    assert "#SBATCH -p cpu" in script and "#SBATCH -t 01:00:00" in script
+    assert "export NUMBA_NUM_THREADS=8" in script and "export SWARMLAB_CACHE_DIR='/shared/numba cache'" in script
+    assert sys.executable in script
