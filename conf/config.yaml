@@ -16,6 +16,7 @@ defaults:
   # list-valued: +reporter=NAME adds one, ~reporter.NAME drops one, reporter=[a,b] picks exactly
   - reporter: [history, progress, checkpoint, test, figures, animation, mlflow]
   - experiment: null
+  - override hydra/sweeper: validated  # the basic sweeper; every job validated once, before Hydra starts
 
 seed: 0
 epochs: 1000

@@ -184,15 +184,145 @@ def precompose(argv: list[str]) -> None:
         else:
             basic = "BasicSweeper" in str(base.hydra.sweeper.get("_target_", ""))
             params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
-            jobs = expand_jobs(parse([*params, *overrides], loader), basic)
+            swept = parse([*params, *overrides], loader)
+            jobs = expand_jobs(swept, basic)
+        if jobs == [None]:
+            _validate_one(base, "")
+        else:
+            SweepValidator(swept, loader, compose).validate(jobs)
+
+
+def _validate_one(cfg, where: str) -> None:
+    try:
+        validate_job(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}{exc}") from None
+    except Exception as exc:
+        raise ConfigError(f"{where}{one_line(exc)}") from None
+
+
+class SweepValidator:
+    """Every job of a sweep, validated without composing each one (Hydra's compose is the cost:
+    ~0.2 s a job, minutes for thousands). A job's overrides split in two:
+
+    - plain `key=value` of a top-level run setting (`seed`, `epochs`, ...; not `resume`, not one
+      that a group's config interpolates): checked per job against the top-level values of the
+      job's class, converted by the top-level schema as compose converts them, with the
+      top-level checks (`validate.check_run_values`);
+    - everything else (groups, group values, `+`/`~`/`++`, `hydra.*`): the job's class. Each
+      class is composed and validated in full once (its first job), so a 10,000-seed sweep
+      composes one config.
+    The first bad job is named with its overrides, as when every job was composed."""
+
+    def __init__(self, swept: list, loader, compose):
+        import dataclasses
+
+        from omegaconf import OmegaConf
+
+        from swarmlab.core.config import SwarmlabConfig
+
+        self.compose = compose
+        self.groups = set(loader.list_groups("")) | {"hydra"}
+        self.top_fields = {f.name for f in dataclasses.fields(SwarmlabConfig)} - {"resume"}
+        self.schema = OmegaConf.structured(SwarmlabConfig)  # the top level's types, for a job's values
+        self.by_element: dict[str, object] = {}  # "key=value" of a job -> (override, typed value)
+        for o in swept:
+            key = o.get_key_element()
+            if o.is_discrete_sweep():
+                for text, value in zip(o.sweep_string_iterator(), o.sweep_iterator()):
+                    self.by_element[f"{key}={text}"] = (o, value)
+            elif not o.is_sweep_override():
+                self.by_element[f"{key}={o.get_value_element_as_str()}"] = (o, o.value())
+
+    def is_top(self, element: str) -> bool:
+        found = self.by_element.get(element)
+        if found is None:
+            return False
+        o = found[0]
+        return (not (o.is_delete() or o.is_add() or o.is_force_add()) and o.package is None and o.key_or_group in self.top_fields
+                and not isinstance(found[1], (dict, list)))
+
+    def validate(self, jobs: list[list[str]]) -> None:
+        classes: dict[tuple, list[int]] = {}
         for k, job in enumerate(jobs):
-            where = f"job {k} ({' '.join(job)}): " if len(jobs) > 1 else ""
+            classes.setdefault(tuple(e for e in job if not self.is_top(e)), []).append(k)
+        for members in classes.values():
+            first = jobs[members[0]]
+            cfg = self._full(first, members[0], len(jobs))
+            referenced = _interpolated_keys(cfg)
+            values = {key: cfg.get(key) for key in self.top_fields if key in cfg}  # once: a plain dict is fast
+            for k in members[1:]:
+                job = jobs[k]
+                tops = [e for e in job if self.is_top(e)]
+                if any(self.by_element[e][0].key_or_group in referenced for e in tops):
+                    self._full(job, k, len(jobs))  # a group reads this setting: the whole config
+                else:
+                    self._top(values, tops, job, k)
+
+    def _where(self, job: list[str], k: int) -> str:
+        return f"job {k} ({' '.join(job)}): "
+
+    def _full(self, job: list[str], k: int, n: int):
+        try:
+            cfg = self.compose("config", overrides=job, return_hydra_config=True)
+        except ConfigError as exc:
+            raise ConfigError(f"{self._where(job, k)}{exc}") from None
+        except Exception as exc:
+            raise ConfigError(f"{self._where(job, k)}{one_line(exc)}") from None
+        _validate_one(cfg, self._where(job, k))
+        return cfg
+
+    def _top(self, values: dict, tops: list[str], job: list[str], k: int) -> None:
+        from swarmlab.run import validate
+
+        job_values = dict(values)
+        try:
+            for e in tops:
+                o, value = self.by_element[e]
+                self.schema[o.key_or_group] = value  # OmegaConf's typed schema converts and checks, as compose does
+                job_values[o.key_or_group] = self.schema[o.key_or_group]
+            validate.check_run_values(job_values)
+        except ConfigError as exc:
+            raise ConfigError(f"{self._where(job, k)}{exc}") from None
+        except Exception as exc:
+            raise ConfigError(f"{self._where(job, k)}{one_line(exc)}") from None
+
+
+def _interpolated_keys(cfg) -> set[str]:
+    """Top-level names that an interpolation inside a group's config (or its dataclass's
+    defaults) mentions: a job that changes one of them is validated in full."""
+    import dataclasses
+    import re
+
+    from omegaconf import OmegaConf
+
+    from swarmlab.core import registry
+
+    texts: list[str] = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+        elif isinstance(node, str) and "${" in node:
+            texts.append(node)
+
+    for group in registry.GROUPS:
+        node = cfg.get(group)
+        if node is None:
+            continue
+        walk(OmegaConf.to_container(node, resolve=False))
+        options = node.values() if group in registry.LIST_GROUPS else [node]
+        for option in options:
             try:
-                validate_job(base if job is None else compose("config", overrides=job, return_hydra_config=True))
-            except ConfigError as exc:
-                raise ConfigError(f"{where}{exc}") from None
-            except Exception as exc:
-                raise ConfigError(f"{where}{one_line(exc)}") from None
+                entry = registry.REGISTRIES[group].entry(str(option.get("name")))
+            except Exception:
+                continue
+            walk([f.default for f in dataclasses.fields(entry.config) if isinstance(f.default, str)])
+    return {name for t in texts for name in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", t)}
 
 
 def with_resume(argv: list[str]) -> list[str]:

@@ -315,6 +315,20 @@ class Evaluator(Component):
     def evaluate(self, episode, genomes, spawn_seeds=None, record=False):
         raise NotImplementedError
 
+    @classmethod
+    def check(cls, cfg: Any) -> None:
+        """Quick checks of this evaluator's typed config before any directory or compute exists
+        (`swarmlab.run.validate.preflight`; no network beyond a connect): a one-line ConfigError
+        naming the field. Default: none."""
+
+    @classmethod
+    def capacity(cls, cfg: Any) -> dict | None:
+        """Where the episodes run, for the preflight resource check (`swarmlab.run.validate.capacity`):
+        `cores`, `task_memory` (bytes one chunk may use on a worker; absent: the machine that runs
+        the loop), `on_host` (a pool on the machine that runs the loop) and `where` (words for the
+        message). Default None: the machine (or launcher node) that runs the loop, all its cores."""
+        return None
+
     def close(self) -> None:
         pass
 

@@ -143,3 +143,8 @@ class SwarmlabSearchPath(SearchPathPlugin):
 
 def _register_search_path() -> None:
     Plugins.instance().register(SwarmlabSearchPath)  # idempotent
+    # the default sweeper (conf/hydra/sweeper/validated.yaml), named here rather than left to
+    # Hydra's scan of the hydra_plugins namespace, which an editable install can hide
+    from hydra_plugins.swarmlab_sweeper import ValidatedBasicSweeper
+
+    Plugins.instance().register(ValidatedBasicSweeper)
