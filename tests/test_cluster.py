@@ -227,3 +227,41 @@ def test_slurm_job_script_carries_the_environment():
     assert "#SBATCH -p cpu" in script and "#SBATCH -t 01:00:00" in script
     assert "export NUMBA_NUM_THREADS=8" in script and "export SWARMLAB_CACHE_DIR='/shared/numba cache'" in script
     assert sys.executable in script
+
+
+# ------------------------------------------------------------------------------------ big sweeps
+def _precompose(argv):
+    from swarmlab.__main__ import precompose
+
+    registry.load_components()  # as `main` does first: the groups' schemas
+    precompose(argv)
+
+
+def test_a_big_seed_sweep_validates_every_job():
+    _precompose(["-m", "seed=range(0,3000)", *SMOKE])
+    with pytest.raises(ConfigError, match=r"^job 2 \(seed=-5 experiment=smoke\): seed: expected a non-negative integer"):
+        _precompose(["-m", "seed=0,1,-5", *SMOKE])
+    with pytest.raises(ConfigError, match=r"^job 1 \(seed=abc experiment=smoke\): seed: .*abc"):
+        _precompose(["-m", "seed=0,abc", *SMOKE])
+
+
+@pytest.mark.parametrize("argv, job", [
+    (["seed=0,1", "world.n_agents=10,0"], r"job 1 \(seed=0 world.n_agents=0 experiment=smoke\): world.n_agents"),
+    (["race_spawns=0,10", "spawns_per_epoch=0,1000"],
+     r"job 3 \(race_spawns=10 spawns_per_epoch=1000 experiment=smoke\): race_spawns"),
+    # a group reads a top-level value: that job is composed and checked in full
+    (["fitness.window=${epochs}", "epochs=30,100000"],
+     r"job 1 \(fitness.window=\S+ epochs=100000 experiment=smoke\): fitness.window: expected at most"),
+])
+def test_the_bad_job_of_a_sweep_is_named(argv, job):
+    with pytest.raises(ConfigError, match="^" + job):
+        _precompose(["-m", *argv, *SMOKE])
+
+
+def test_the_default_sweeper_is_the_basic_one_without_a_second_composition(tmp_path):
+    r = run_cli(["-m", "seed=0,1,2", *SMOKE, f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    summaries = [json.loads(p.read_text()) for p in (tmp_path / "sweep").glob("*/summary.json")]
+    assert sorted(s["seed"] for s in summaries) == [0, 1, 2]
+    multirun = (tmp_path / "sweep" / "multirun.yaml").read_text()
+    assert "hydra_plugins.swarmlab_sweeper.ValidatedBasicSweeper" in multirun
