@@ -265,3 +265,56 @@ def test_the_default_sweeper_is_the_basic_one_without_a_second_composition(tmp_p
     assert sorted(s["seed"] for s in summaries) == [0, 1, 2]
     multirun = (tmp_path / "sweep" / "multirun.yaml").read_text()
     assert "hydra_plugins.swarmlab_sweeper.ValidatedBasicSweeper" in multirun
+
+
+# --------------------------------------------------------------------------------- resource checks
+def _hydra_compose(overrides):
+    from hydra import compose, initialize_config_dir
+
+    from swarmlab.core.paths import conf_dir
+
+    registry.load_components()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose("config", overrides=list(overrides), return_hydra_config=True)
+
+
+BIG = ["world.n_agents=100000", "world.arena_size=120", "optimizer.popsize=1000", "world.ticks=20000",
+       "fitness.window=100"]
+
+
+@pytest.mark.parametrize("n, arena", [(12000, 42), (100000, 120)])
+def test_large_swarms_are_not_refused(n, arena, cluster):
+    from swarmlab.run import validate
+
+    for extra in ([], ["evaluator=dask", f"evaluator.address={cluster.address}"]):
+        cfg = _hydra_compose([f"world.n_agents={n}", f"world.arena_size={arena}", *extra])
+        configs = validate.component_configs(cfg)
+        validate.check_resources(configs, cfg)
+    place = validate.capacity(configs, cfg)
+    assert place["cores"] == 2 and place["where"].startswith(f"the dask cluster at {cluster.address}")
+
+
+def test_resources_are_judged_where_the_work_runs():
+    from swarmlab.run import validate
+
+    with pytest.raises(ConfigError, match=r"(cores of|GB of memory;) this machine .*check_resources=false runs it"):
+        validate.preflight(_hydra_compose(BIG))
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    cfg = _hydra_compose([*BIG, "optimizer.popsize=10000", "hydra/launcher=slurm", "hydra.launcher.cpus_per_task=64",
+                          "hydra.launcher.mem_gb=1000"])
+    with pytest.raises(ConfigError, match=r"on 64 cores of a SLURM node of hydra.launcher.cpus_per_task = 64"):
+        validate.check_resources(validate.component_configs(cfg), cfg)
+    cfg = _hydra_compose([*BIG, "evaluator=dask", "evaluator.cluster=slurm", "evaluator.n_workers=500",
+                          "+evaluator.jobqueue={cores: 64, memory: 256GB}"])
+    place = validate.capacity(validate.component_configs(cfg), cfg)
+    assert place["cores"] == 500 * 64 and place["task_memory"] == 256e9 / 64  # 64 one-thread chunks a job
+
+
+def test_check_resources_false_skips_the_check(tmp_path):
+    from swarmlab.run import validate
+
+    validate.preflight(_hydra_compose([*BIG, "check_resources=false"]))
+    r = run_cli([*SMOKE, "check_resources=maybe"], cwd=tmp_path)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "check_resources" in lines[0], r.stderr[-2000:]
+    assert not (tmp_path / "outputs").exists()

@@ -1,8 +1,11 @@
 # Sweeps on a SLURM cluster (hydra-submitit-launcher): one job per sweep point.
 #   pip install -e ".[slurm]"
 #   python -m swarmlab -m hydra/launcher=slurm hydra.launcher.partition=gpu seed=0,1,2,3,4 experiment=paper_snn
-# Each job evaluates its population on the node's cores (evaluator=local); a preempted job
-# is requeued by submitit into the same output directory and resumes from its checkpoint.
+# Each job evaluates its population on the node's cores (evaluator=local). A job that reaches
+# its time limit is requeued by submitit (up to max_num_timeout times), into the same job
+# directory, where the run resumes from its last checkpoint (checkpoint_every epochs), as a
+# preempted job does. The numba cache is keyed by the node's CPU model (swarmlab.cpu_key): put
+# SWARMLAB_CACHE_DIR on a shared filesystem and each CPU model compiles once.
 defaults:
   - submitit_slurm
 
@@ -13,5 +16,7 @@ mem_gb: 8
 nodes: 1
 partition: null
 array_parallelism: 64
-setup:
+max_num_timeout: 3  # requeues on a time limit (the run resumes from its checkpoint)
+setup:  # the job's environment, set explicitly (not inherited from the login node)
   - export NUMBA_NUM_THREADS=${hydra.launcher.cpus_per_task}
+  - export SWARMLAB_PLUGINS=${oc.env:SWARMLAB_PLUGINS,""}
