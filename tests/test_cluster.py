@@ -318,3 +318,72 @@ def test_check_resources_false_skips_the_check(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "check_resources" in lines[0], r.stderr[-2000:]
     assert not (tmp_path / "outputs").exists()
+
+
+# ----------------------------------------------------------------------------------------- tracking
+MOUNTS = """/dev/sda1 / ext4 rw 0 0
+server:/export/home /home nfs4 rw 0 0
+/dev/sdb1 /home/local ext4 rw 0 0
+"""
+
+
+def test_the_filesystem_of_a_store_is_found():
+    from pathlib import Path
+
+    from swarmlab.run.validate import NETWORK_FILESYSTEMS, filesystem_type
+
+    assert filesystem_type(Path("/home/me/outputs"), MOUNTS) == "nfs4" in NETWORK_FILESYSTEMS
+    assert filesystem_type(Path("/home/local/outputs"), MOUNTS) == "ext4"
+    assert filesystem_type(Path("/tmp/x"), MOUNTS) == "ext4"
+    assert filesystem_type(Path("/homework"), MOUNTS) == "ext4"  # a prefix of the name is not a mount above it
+
+
+def _free_port() -> int:
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.mark.slow
+def test_runs_and_a_sweep_log_to_a_tracking_server(tmp_path):
+    """An `mlflow server` process as the store of two plain runs and a 4-job sweep."""
+    import urllib.request
+
+    pytest.importorskip("mlflow")
+    port = _free_port()
+    log = open(tmp_path / "server.log", "w")  # noqa: SIM115 -- the server's whole life
+    server = subprocess.Popen([sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+                               "--backend-store-uri", f"sqlite:///{tmp_path / 'server.db'}",
+                               "--default-artifact-root", str(tmp_path / "artifacts"), "--workers", "1"],
+                              cwd=tmp_path, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    uri = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(600):
+            try:
+                urllib.request.urlopen(f"{uri}/health", timeout=2)
+                break
+            except OSError:
+                time.sleep(0.2)
+        else:
+            pytest.fail("the mlflow server did not start: " + (tmp_path / "server.log").read_text()[-2000:])
+        track = ["+reporter=mlflow", f"reporter.mlflow.tracking_uri={uri}", "reporter.mlflow.experiment_name=cluster"]
+        for seed in (0, 1):
+            r = run_cli([*SMOKE, *track, f"seed={seed}"], cwd=tmp_path, timeout=600)
+            assert r.returncode == 0, r.stderr[-2000:]
+        r = run_cli(["-m", "seed=2,3,4,5", *SMOKE, *track], cwd=tmp_path, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        from mlflow.tracking import MlflowClient
+
+        client = MlflowClient(tracking_uri=uri)
+        exp = client.get_experiment_by_name("cluster")
+        runs = client.search_runs([exp.experiment_id])
+        children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+        assert sorted(int(r.data.params["seed"]) for r in runs if "seed" in r.data.params) == [0, 1, 2, 3, 4, 5]
+        assert len(children) == 4 and len({r.data.tags["mlflow.parentRunId"] for r in children}) == 1
+        assert not (tmp_path / "outputs" / "mlflow.db").exists()  # nothing went to the local SQLite store
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(60)
+        log.close()

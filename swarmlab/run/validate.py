@@ -273,6 +273,50 @@ def check_resources(configs: dict[str, Any], cfg: DictConfig | None = None) -> N
 
 
 # ---------------------------------------------------------------------------------------------- store
+# filesystems whose file locking SQLite cannot rely on (https://www.sqlite.org/faq.html#q5)
+NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "lustre", "gpfs", "beegfs", "ceph", "glusterfs",
+                       "fuse.sshfs", "fuse.glusterfs", "fuse.ceph", "9p", "afs", "panfs", "wekafs")
+_WARNED: set[str] = set()
+
+
+def filesystem_type(path: Path, mounts: str | None = None) -> str | None:
+    """The type of the filesystem `path` lies on (the longest mount point above it in
+    /proc/mounts), or None where that cannot be read."""
+    if mounts is None:
+        try:
+            mounts = Path("/proc/mounts").read_text()
+        except OSError:
+            return None
+    target = str(Path(os.path.abspath(path)))
+    best, kind = "", None
+    for line in mounts.splitlines():
+        parts = line.split()
+        if len(parts) < 3:
+            continue
+        point = parts[1].replace("\\040", " ")
+        if (target == point or target.startswith(point.rstrip("/") + "/")) and len(point) >= len(best):
+            best, kind = point, parts[2]
+    return kind
+
+
+def warn_network_store(reporter: Any) -> None:
+    """One line on stderr when the MLflow store is a SQLite file on a network filesystem: its
+    locking is not safe there for runs on several machines; a tracking server is."""
+    import sys
+
+    from swarmlab.run import tracking
+
+    db = tracking._sqlite_path(tracking.resolve_uri(reporter))
+    if db is None:
+        return
+    kind = filesystem_type(db.parent if db.parent.exists() else Path.cwd())
+    if kind in NETWORK_FILESYSTEMS and str(db) not in _WARNED:
+        _WARNED.add(str(db))
+        print(f"swarmlab: warning: reporter.mlflow: the SQLite store {db} is on a network filesystem ({kind}), where "
+              f"SQLite's locking is unsafe for runs on several machines; use a tracking server "
+              f"(reporter.mlflow.tracking_uri=http://HOST:5000, docs/running-at-scale.md)", file=sys.stderr)
+
+
 def check_resume(cfg: DictConfig) -> None:
     resume = cfg.get("resume")
     if resume is None:
@@ -325,6 +369,8 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
         check = getattr(registry.reporters.entry(reporter.name).cls, "check", None)  # optional (contract)
         if check is not None:
             check(reporter)
+        if reporter.name == "mlflow":
+            warn_network_store(reporter)
     check_resume(cfg)
     check_run_dir(cfg)
     return configs
