@@ -223,7 +223,11 @@ class SweepValidator:
 
         self.compose = compose
         self.groups = set(loader.list_groups("")) | {"hydra"}
-        self.top_fields = {f.name for f in dataclasses.fields(SwarmlabConfig)} - {"resume"}
+        from swarmlab.core import registry
+
+        # the run settings: the schema's fields less the groups (controller=snn is a group choice)
+        self.top_fields = ({f.name for f in dataclasses.fields(SwarmlabConfig)} - {"resume", "reporter", "tags"}
+                           - set(registry.GROUPS) - self.groups)
         self.schema = OmegaConf.structured(SwarmlabConfig)  # the top level's types, for a job's values
         self.by_element: dict[str, object] = {}  # "key=value" of a job -> (override, typed value)
         for o in swept:
