@@ -101,7 +101,7 @@ def load_plugins() -> list[str]:
 
 def load_dir(d: Path) -> list[str]:
     """Import the plugins of one more directory (a dask worker's copy of the submitting
-    process's plugins: `swarmlab.components.evaluators.ShipPlugins`); a module of a name
+    process's plugins: `swarmlab.components.dask_workers.ShipPlugins`); a module of a name
     already loaded is kept."""
     d = Path(d).resolve()
     _export([d])
