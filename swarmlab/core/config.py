@@ -32,6 +32,7 @@ class SwarmlabConfig:
     objective: str = "auto"  # what the run returns to a sweeper: validation, train, or auto (validation if any)
     animate: bool = False  # render the best controller to animation.mp4 at the end
     verbose: bool = False  # let third-party INFO lines through to the terminal
+    check_resources: bool = True  # refuse an epoch that cannot fit where it runs (swarmlab/run/validate.py)
     world: Any = MISSING
     dynamics: Any = MISSING
     sensor: Any = MISSING
