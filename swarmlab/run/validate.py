@@ -102,8 +102,9 @@ def check_run_values(cfg: DictConfig):
     kwargs = {k: cfg.get(k) for k in ("seed", "epochs", "checkpoint_every", "progress", "figures", "resume",
                                       "patience", "objective", "max_episodes")
               if k in cfg}
-    if "spawns" in cfg:
-        kwargs["spawns"] = OmegaConf.to_container(cfg.spawns, resolve=True)
+    spawns = cfg.get("spawns")  # cfg: a composed config, or a sweep job's top-level values (a dict)
+    if spawns is not None:
+        kwargs["spawns"] = OmegaConf.to_container(spawns, resolve=True) if OmegaConf.is_config(spawns) else spawns
     try:
         run = SwarmlabConfig(**kwargs)
     except ConfigError:
@@ -111,7 +112,9 @@ def check_run_values(cfg: DictConfig):
     except Exception as exc:
         raise ConfigError(one_line(exc)) from None
     for key in ("progress", "figures", "spawns.race", "check_resources"):
-        value = OmegaConf.select(cfg, key, default=False)
+        value = cfg
+        for part in key.split("."):  # a config or a plain dict of values alike
+            value = value.get(part, False) if hasattr(value, "get") else False
         if not isinstance(value, bool):
             raise ConfigError(f"{key}: expected true or false, got {value!r}")
     return run
