@@ -11,6 +11,7 @@ defaults:
   - encoder: onehot
   - decoder: rate
   - fitness: circliness
+  - descriptor: none  # behaviour measures for quality diversity (docs/discovering.md)
   - optimizer: cmaes
   - evaluator: local
   # list-valued: +reporter=NAME adds one, ~reporter.NAME drops one, reporter=[a,b] picks exactly

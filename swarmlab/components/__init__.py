@@ -3,6 +3,7 @@ import swarmlab.core.config  # noqa: F401  top-level schema
 import swarmlab.components.controllers.snn  # noqa: F401
 import swarmlab.components.controllers.symbolic  # noqa: F401
 import swarmlab.components.decoders  # noqa: F401
+import swarmlab.components.descriptors  # noqa: F401
 import swarmlab.components.dynamics  # noqa: F401
 import swarmlab.components.encoders  # noqa: F401
 import swarmlab.components.evaluators  # noqa: F401

@@ -45,10 +45,12 @@ class LocalEvaluator(Evaluator):
 
 def _concat(results: list[EpisodeResult]) -> EpisodeResult:
     traj = [r.trajectory for r in results]
+    desc = [r.descriptors for r in results]
     return EpisodeResult(
         np.concatenate([r.scores for r in results]),
         np.concatenate([r.series for r in results]),
         None if any(t is None for t in traj) else np.concatenate(traj),
+        None if any(d is None for d in desc) else np.concatenate(desc),
     )
 
 

@@ -32,7 +32,8 @@ from swarmlab.core.episode import Episode
 from swarmlab.core.errors import ConfigError
 
 # the groups whose components make up the compiled episode (the rest drive the run)
-EPISODE_GROUPS = ("world", "dynamics", "sensor", "encoder", "decoder", "controller", "fitness")
+EPISODE_GROUPS = ("world", "dynamics", "sensor", "encoder", "decoder", "controller", "fitness", "descriptor")
+OPTIONAL_GROUPS = ("descriptor",)  # a config without it (a run from before the group) measures nothing
 
 
 def compose(overrides=(), config_name: str = "config") -> DictConfig:
@@ -108,6 +109,8 @@ def build_components(configs: dict[str, Any]) -> dict[str, Any]:
     names its constructor lists, all of them with `**kwargs` (`registry.accepted_context`)."""
     c: dict[str, Any] = {}
     for group in EPISODE_GROUPS:
+        if group in OPTIONAL_GROUPS and configs.get(group) is None:
+            continue
         c[group] = registry.REGISTRIES[group].build(configs[group], **c)
     return c
 

@@ -40,6 +40,7 @@ class SwarmlabConfig:
     encoder: Any = MISSING
     decoder: Any = MISSING
     fitness: Any = MISSING
+    descriptor: Any = None  # behaviour descriptors (quality diversity); `none` measures nothing
     optimizer: Any = MISSING
     evaluator: Any = MISSING
     reporter: Any = field(default_factory=dict)  # list-valued group: name -> config (conf/config.yaml)

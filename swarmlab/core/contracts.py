@@ -45,6 +45,8 @@ agent pays one sin / cos per tick):
                                                    cycle offset within the tick, charge (int64 arrays)
     decoder.decode(p, counts, v_max, w_max) -> (v, w)     output fire counts (int64) of the window -> controls
     fitness.tick(p, x, y, hx, hy, n, out)          write the tick's n_features numbers into out
+    descriptor.tick(p, x, y, hx, hy, v, w, n, out) write the tick's n_features behaviour measures into out
+                                                   (v, w: the controls the agents moved with this tick)
 
 `p` is what the component's `kernel_params()` returns (controllers: `kernel_params(genomes)`,
 a tuple of arrays indexed by the candidate c). The world's spawn runs once per spawn seed,
@@ -267,12 +269,39 @@ class Fitness(KernelPart):
         return self.registry_name
 
 
+class Descriptor(KernelPart):
+    """Behaviour descriptors (what a swarm did, not how well): per-tick measures, computed in the
+    same compiled episode as the fitness, and their reduction to a point of behaviour space.
+    Context: `world`, `dynamics`, `sensor`, `encoder`, `decoder`, `controller`, `fitness`.
+    Must set `n_features` (numbers `tick` writes per tick), `names` (one per descriptor
+    dimension) and `ranges` ((low, high) per dimension: the bounds of a quality-diversity
+    archive); `reduce(series [..., T, n_features]) -> descriptors [..., len(names)]`.
+    `first_tick` as the fitness's: ticks before it are not measured unless recorded."""
+
+    names: tuple[str, ...] = ()
+    ranges: tuple[tuple[float, float], ...] = ()
+    required = ("kernel_module", "reduce")
+    provides = ("n_features", "names", "ranges")
+    kernel_functions = ("tick",)
+
+    def reduce(self, series: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def first_tick(self, ticks: int) -> int:
+        return 0
+
+
 class Optimizer(Component):
     """Ask / tell (pycma's protocol; higher fitness is better). Context: `controller` (its
     example genome and template), `seed`, `output_dir`. `state()` is a plain picklable value
-    that `restore(state)` continues from bit for bit."""
+    that `restore(state)` continues from bit for bit.
+
+    An optimiser with `uses_descriptors = True` (quality diversity) is told the behaviour
+    descriptors too: `tell(genomes, fitness, descriptors)`, descriptors [C, D] (the descriptor
+    group's `reduce`, averaged over the epoch's training spawns)."""
 
     genome_kind: ClassVar[str]
+    uses_descriptors: ClassVar[bool] = False
     required = ("genome_kind", "ask", "tell", "stop", "best", "state", "restore")
 
     def ask(self) -> list:
@@ -386,6 +415,7 @@ CONTRACTS: dict[str, type[Component]] = {
     "encoder": Encoder,
     "decoder": Decoder,
     "fitness": Fitness,
+    "descriptor": Descriptor,
     "optimizer": Optimizer,
     "evaluator": Evaluator,
     "reporter": Reporter,

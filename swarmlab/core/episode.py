@@ -47,11 +47,13 @@ from {dynamics} import step as dynamics_step
 from {sensor} import sense as sensor_sense{sensor_init_import}
 {controller_import}
 from {fitness} import tick as fitness_tick
+from {descriptor} import tick as descriptor_tick
 
 
 @njit(cache=True, parallel=True)
 def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, radius,
-              world_p, dynamics_p, sensor_p, controller_p, fitness_p, series, trajectory, first_tick):
+              world_p, dynamics_p, sensor_p, controller_p, fitness_p, series, trajectory, first_tick,
+              descriptor_p, dseries, descriptor_first):
     n = pos0.shape[1]
     n_ticks = series.shape[1]
     record = trajectory.shape[0] > 0
@@ -83,18 +85,19 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, 
         x, y, heading, hx, hy, v, w = borrow((own_x, own_y, own_heading, own_hx, own_hy, own_v, own_w))
         reading, sx, sy, state{sensor_memory_arg} = borrow((own_reading, own_sx, own_sy, own_state{sensor_memory_own}))
         wp, dp, sp, cp, fp, out = borrow((world_p, dynamics_p, sensor_p, controller_p, fitness_p, series))
+        bp, bout = borrow((descriptor_p, dseries))
         for t in range(n_ticks):
             controller_act(cp, state, c, reading, v, w, lanes)
             if n_eps == 1:  # the whole arrays: no views to make
                 _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, wp, dp, sp,
-                         fp, spawn_key[job_spawn[j0]], t, first_tick, out, j0{sensor_memory_arg}{world_state_arg}{sensor_state_arg})
+                         fp, spawn_key[job_spawn[j0]], t, first_tick, out, j0, bp, bout, descriptor_first{sensor_memory_arg}{world_state_arg}{sensor_state_arg})
             else:
                 for k in range(n_eps):
                     lo = k * n
                     hi = lo + n
                     _physics(x[lo:hi], y[lo:hi], heading[lo:hi], hx[lo:hi], hy[lo:hi], v[lo:hi], w[lo:hi],
                              reading[lo:hi], n, sx, sy, radius, wp, dp, sp, fp,
-                             spawn_key[job_spawn[j0 + k]], t, first_tick, out, j0 + k{sensor_memory_slice}{world_state_k}{sensor_state_k})
+                             spawn_key[job_spawn[j0 + k]], t, first_tick, out, j0 + k, bp, bout, descriptor_first{sensor_memory_slice}{world_state_k}{sensor_state_k})
             if record:
                 for k in range(n_eps):
                     for i in range(n):
@@ -108,13 +111,16 @@ def run_batch(pos0, heading0, job_candidate, job_spawn, group_start, spawn_key, 
 
 @njit(cache=True, inline="always")
 def _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, dynamics_p, sensor_p, fitness_p,
-             noise_key, t, first_tick, series, j{sensor_memory_param}{world_state_param}{sensor_state_param}):
-    """One episode's tick after its controllers acted: move, collide, sense, fitness features."""
+             noise_key, t, first_tick, series, j, descriptor_p, dseries, descriptor_first{sensor_memory_param}{world_state_param}{sensor_state_param}):
+    """One episode's tick after its controllers acted: move, collide, sense, fitness features,
+    behaviour measures."""
     dynamics_step(dynamics_p, x, y, heading, hx, hy, v, w, n)
     world_collide(world_p, x, y, n, sx, sy{world_state_param})
     sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_param}{sensor_state_param})
     if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
         fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
+    if t >= descriptor_first:  # likewise the descriptor's (`none` measures nothing: never)
+        descriptor_tick(descriptor_p, x, y, hx, hy, v, w, n, dseries[j, t])
 '''
 
 PLAIN_ACT = "from {controller} import init as controller_init, act as controller_act"
@@ -206,6 +212,7 @@ class EpisodeResult:
     scores: np.ndarray  # [C, S] fitness per candidate and spawn
     series: np.ndarray  # [C, S, T, K] per-tick fitness features (rows before fitness.first_tick are 0 unless recorded)
     trajectory: np.ndarray | None  # [C, S, T, N, 4] x, y, heading, reading (when recorded)
+    descriptors: np.ndarray | None = None  # [C, S, D] behaviour descriptors (the descriptor group's reduce)
 
     @property
     def fitness(self) -> np.ndarray:
@@ -226,13 +233,17 @@ def episode_groups(job_candidate: np.ndarray, size: int) -> np.ndarray:
 class Episode:
     """Components wired into one compiled batch simulation."""
 
-    def __init__(self, world, dynamics, sensor, controller, fitness, encoder=None, decoder=None):
+    def __init__(self, world, dynamics, sensor, controller, fitness, encoder=None, decoder=None, descriptor=None):
+        if descriptor is None:  # no descriptor group in the config (a run from before the group)
+            from swarmlab.components.descriptors import NoDescriptor, NoDescriptorConfig
+
+            descriptor = NoDescriptor(NoDescriptorConfig())
         self.world, self.dynamics, self.sensor = world, dynamics, sensor
-        self.controller, self.fitness = controller, fitness
+        self.controller, self.fitness, self.descriptor = controller, fitness, descriptor
         self.encoder, self.decoder = encoder, decoder
         modules = {"world": world.kernel_module, "dynamics": dynamics.kernel_module,
                    "sensor": sensor.kernel_module, "controller": controller.kernel_module,
-                   "fitness": fitness.kernel_module}
+                   "fitness": fitness.kernel_module, "descriptor": descriptor.kernel_module}
         if controller.uses_codec:
             modules.update(encoder=encoder.kernel_module, decoder=decoder.kernel_module)
         stateful = tuple(g for g, c in (("world", world), ("sensor", sensor)) if getattr(c, "stateful", False))
@@ -242,6 +253,11 @@ class Episode:
             raise ConfigError(f"fitness: {type(fitness).__name__}.first_tick({world.ticks}) returned {first!r}; "
                               f"expected an int in [0, {world.ticks}]")
         self.first_tick = int(first)
+        first = descriptor.first_tick(world.ticks)
+        if isinstance(first, bool) or not isinstance(first, (int, np.integer)) or not 0 <= first <= world.ticks:
+            raise ConfigError(f"descriptor: {type(descriptor).__name__}.first_tick({world.ticks}) returned {first!r}; "
+                              f"expected an int in [0, {world.ticks}]")
+        self.descriptor_first = int(first)
         # episodes of one candidate run side by side when its controller advances agents together
         self.episodes_together = max(1, int(getattr(controller, "lanes", 1)) // max(1, world.n_agents))
 
@@ -255,8 +271,9 @@ class Episode:
         except AttributeError:  # another numba's layout: say nothing rather than guess
             return True
 
-    def run_jobs(self, controller_params, job_candidate, job_spawn, spawn_seeds, record=False):
-        """Run explicit (candidate, spawn) jobs; returns series [J, T, K] and trajectory."""
+    def run_jobs(self, controller_params, job_candidate, job_spawn, spawn_seeds, record=False, measures=None):
+        """Run explicit (candidate, spawn) jobs; returns series [J, T, K] and trajectory. `measures`:
+        an array [J, T, descriptor.n_features] that receives the descriptor's per-tick measures."""
         pos0, heading0 = self.world.spawn(spawn_seeds)
         n_agents, ticks = self.world.n_agents, self.world.ticks
         job_candidate = np.ascontiguousarray(job_candidate, dtype=np.int64)
@@ -266,6 +283,10 @@ class Episode:
         shape = (n_jobs, ticks, n_agents, 4) if record else (0, 1, 1, 4)
         trajectory = np.zeros(shape)
         first_tick = 0 if record else self.first_tick
+        n_measures = int(self.descriptor.n_features)
+        if measures is None:
+            measures = np.zeros((n_jobs if n_measures else 0, ticks, n_measures))
+        descriptor_first = ticks if n_measures == 0 else (0 if record else self.descriptor_first)
         group_start = episode_groups(job_candidate, self.episodes_together)
         # jobs handed to threads one at a time: a batch of unequal networks balances itself
         # (each job is independent, so the results do not depend on who runs it)
@@ -275,6 +296,7 @@ class Episode:
                 job_candidate, job_spawn, group_start, np.asarray(spawn_seeds, dtype=np.int64), float(self.world.radius),
                 self.world.kernel_params(), self.dynamics.kernel_params(), self.sensor.kernel_params(),
                 controller_params, self.fitness.kernel_params(), series, trajectory, first_tick,
+                np.asarray(self.descriptor.kernel_params(), dtype=np.float64), measures, descriptor_first,
             )
         return series, (trajectory if record else None)
 
@@ -285,9 +307,14 @@ class Episode:
         n_c, n_s = len(genomes), len(spawn_seeds)
         job_candidate = np.repeat(np.arange(n_c), n_s)
         job_spawn = np.tile(np.arange(n_s), n_c)
-        series, trajectory = self.run_jobs(params, job_candidate, job_spawn, spawn_seeds, record)
+        n_measures = int(self.descriptor.n_features)
+        measures = np.zeros((len(job_candidate), self.world.ticks, n_measures)) if n_measures else None
+        series, trajectory = self.run_jobs(params, job_candidate, job_spawn, spawn_seeds, record, measures)
         scores = self.fitness.reduce(series).reshape(n_c, n_s)
+        descriptors = None
+        if measures is not None:
+            descriptors = np.asarray(self.descriptor.reduce(measures), dtype=float).reshape(n_c, n_s, -1)
         series = series.reshape(n_c, n_s, *series.shape[1:])
         if trajectory is not None:
             trajectory = trajectory.reshape(n_c, n_s, *trajectory.shape[1:])
-        return EpisodeResult(scores, series, trajectory)
+        return EpisodeResult(scores, series, trajectory, descriptors)

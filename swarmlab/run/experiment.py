@@ -197,7 +197,10 @@ class Experiment:
                         self.score_cache.next_epoch()
                     scored = score_epoch(self.evaluator, self.episode, genomes, cfg, self.epoch, self.score_cache)
                     t2 = time.perf_counter()
-                    self.optimizer.tell(genomes, scored.fitness)
+                    if getattr(self.optimizer, "uses_descriptors", False):  # quality diversity
+                        self.optimizer.tell(genomes, scored.fitness, scored.descriptors)
+                    else:
+                        self.optimizer.tell(genomes, scored.fitness)
                     self.episodes += scored.episodes
                     t3 = time.perf_counter()
                 self.epoch += 1

@@ -98,17 +98,23 @@ class ScoreCache:
             if k not in self.current and k not in self.previous and k not in todo:
                 todo[k] = i
         if todo:
-            fresh = evaluator.evaluate(episode, [genomes[i] for i in todo.values()], spawn_seeds=list(spawns)).scores
-            for k, row in zip(todo, np.asarray(fresh, dtype=float)):
-                self.current[k] = row
+            result = evaluator.evaluate(episode, [genomes[i] for i in todo.values()], spawn_seeds=list(spawns))
+            fresh = np.asarray(result.scores, dtype=float)
+            # an entry is the scores [S], or (scores, descriptors [S, D]) where the episode measures behaviour
+            described = getattr(result, "descriptors", None)
+            for n, (k, row) in enumerate(zip(todo, fresh)):
+                self.current[k] = row if described is None else (row, np.asarray(described[n], dtype=float))
         scores = np.empty((len(genomes), len(spawns)))
+        rows = []
         for i, k in enumerate(keys):
             row = self.current.get(k)
             if row is None:
                 row = self.current[k] = self.previous[k]
-            scores[i] = row
+            rows.append(row)
+            scores[i] = row[0] if isinstance(row, tuple) else row
         self.hits += len(genomes) - len(todo)
-        return SimpleNamespace(scores=scores, fitness=scores.mean(axis=1))
+        descriptors = np.stack([r[1] for r in rows]) if rows and all(isinstance(r, tuple) for r in rows) else None
+        return SimpleNamespace(scores=scores, fitness=scores.mean(axis=1), descriptors=descriptors)
 
 
 def _evaluate(cache, evaluator, episode, genomes, spawns):
@@ -123,6 +129,7 @@ class EpochScores(NamedTuple):
     spawns: list[int]  # the spawns every candidate was scored on
     scores: np.ndarray  # [C, len(spawns)] the scores on them
     raced: np.ndarray  # indices of the candidates also scored on the racing spawns
+    descriptors: np.ndarray | None = None  # [C, D] behaviour descriptors, mean over `spawns` (None: not measured)
 
 
 def score_epoch(evaluator, episode, genomes, cfg, epoch: int, cache: ScoreCache | None = None) -> EpochScores:
@@ -149,4 +156,6 @@ def score_epoch(evaluator, episode, genomes, cfg, epoch: int, cache: ScoreCache 
         if len(rest):
             fitness[rest] -= max(0.0, fitness[rest].max() - fitness[raced].min())
         episodes += len(raced) * len(more)
-    return EpochScores(fitness, episodes, spawns, result.scores, raced)
+    described = getattr(result, "descriptors", None)
+    descriptors = None if described is None else np.asarray(described, dtype=float).mean(axis=1)
+    return EpochScores(fitness, episodes, spawns, result.scores, raced, descriptors)
