@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -72,7 +73,7 @@ class SwarmConfig:
     window: int = 450  # the last ticks averaged (as the fitness's T_window)
     scale: float = "${world.arena_size}"  # R, m: the length that distances are divided by
     # the archive's bounds of each measure, in order; empty: each measure's default (RANGES)
-    ranges: list[list[float]] = field(default_factory=list)
+    ranges: list[Any] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         check(len(self.measures) >= 1, "descriptor.measures", f"at least one of {', '.join(MEASURES)}",
@@ -88,9 +89,10 @@ class SwarmConfig:
             check(len(self.ranges) == len(self.measures), "descriptor.ranges",
                   f"one [low, high] per measure ({len(self.measures)})", list(self.ranges))
             for r in self.ranges:
-                ok = (len(r) == 2 and all(isinstance(b, (int, float)) and math.isfinite(b) for b in r)
+                ok = (isinstance(r, (list, tuple)) and len(r) == 2
+                      and all(isinstance(b, (int, float)) and not isinstance(b, bool) and math.isfinite(b) for b in r)
                       and r[0] < r[1])
-                check(ok, "descriptor.ranges", "pairs [low, high] of finite numbers with low < high", list(r))
+                check(ok, "descriptor.ranges", "pairs [low, high] of finite numbers with low < high", r)
 
 
 # where each measure's values lie (magnitudes for the signed ones): the default archive bounds.
