@@ -113,7 +113,7 @@ class Experiment:
         self.score_cache = ScoreCache(self.episode.controller) if self.settings.cache_scores else None
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=self.settings.seed,
-            output_dir=self.run_dir, template=self.episode.controller,
+            output_dir=self.run_dir, template=self.episode.controller, descriptor=self.episode.descriptor,
         )
         # last: the MLflow reporter opens its store in a thread, which must not import alongside
         # the optimiser's guarded import (swarmlab.components.optimizers.cmaes.import_cma)
