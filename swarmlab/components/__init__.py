@@ -1,5 +1,6 @@
 """Imports every built-in component so each registers itself (plugins do the same)."""
 import swarmlab.core.config  # noqa: F401  top-level schema
+import swarmlab.components.archive  # noqa: F401
 import swarmlab.components.controllers.snn  # noqa: F401
 import swarmlab.components.controllers.symbolic  # noqa: F401
 import swarmlab.components.decoders  # noqa: F401
