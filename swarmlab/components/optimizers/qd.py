@@ -213,6 +213,11 @@ class RibsQD(Optimizer):
         if descriptor is None or not getattr(descriptor, "names", ()):
             raise ConfigError(f"optimizer={cfg.name}: files candidates by their behaviour; pick a descriptor "
                               f"with measures (descriptor=swarm), not descriptor=none")
+        try:
+            import ribs  # noqa: F401  only when used
+        except ImportError:
+            raise ConfigError(f"optimizer={cfg.name}: needs pyribs, which is not installed; "
+                              f"pip install 'swarmlab[qd]' (or: pip install ribs)") from None
         self.cfg = cfg
         self.names = tuple(descriptor.names)
         self.ranges = [tuple(map(float, r)) for r in descriptor.ranges]
