@@ -147,7 +147,7 @@ def test_discover_presets_end_to_end(tmp_path, preset, extra):
     from swarmlab.tools.archive import write_archive_figures
 
     paths = write_archive_figures(run, tmp_path / "figs", k=3)
-    assert {p.name for p in paths} == {"heatmap.png", "clusters.md", "clusters.csv", "gallery.png"}
+    assert {p.name for p in paths} == {"heatmap.png", "clusters.md", "clusters.csv", "gallery.png", "extremes.png"}
     assert "| cluster |" in (tmp_path / "figs" / "clusters.md").read_text()
 
 
@@ -168,3 +168,11 @@ def test_an_interrupted_discovery_resumes_bit_for_bit(tmp_path):
 def test_a_run_without_an_archive_says_so(tmp_path):
     with pytest.raises(ConfigError, match="no archive"):
         archive_files.load(tmp_path)
+
+
+def test_the_archive_tool_refuses_a_run_without_an_archive_in_one_line(tmp_path):
+    r = run_cli([str(tmp_path)], cwd=tmp_path, module="swarmlab.tools.archive", timeout=300)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and "no archive" in lines[0], r.stderr
+    r = run_cli([str(tmp_path), "clusters=0"], cwd=tmp_path, module="swarmlab.tools.archive", timeout=300)
+    assert r.returncode == 2 and "clusters: expected an integer >= 1" in r.stderr

@@ -8,7 +8,7 @@ import pytest
 from swarmlab.core.errors import ConfigError
 from swarmlab.tools import cli
 
-TOOLS = ("evaluate", "animate", "viewer", "report", "plots")
+TOOLS = ("evaluate", "animate", "viewer", "report", "plots", "archive")
 
 
 def script(name: str) -> Path:

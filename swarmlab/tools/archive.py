@@ -8,6 +8,8 @@ writes into RUN_DIR/archive/ (or `out`):
                  elites in it (the other descriptors' best, where there are more than two)
   gallery.png    the final frame of one episode of each cluster's typical elite (the one nearest
                  its centre), side by side
+  extremes.png   the final frames of the elites at each descriptor's two ends and of the fittest
+                 (where the archive's corners are: dispersal has the largest scatter, ...)
   clusters.md    the elites grouped by k-means on their descriptors (scaled to the archive's
   clusters.csv   ranges): size, mean descriptors, the fittest and the typical member
 
@@ -148,6 +150,17 @@ def gallery(episode, genomes: list, titles: list[str], out: Path, spawn_seed: in
     return out
 
 
+def extremes(archive: Archive) -> list[tuple[str, int]]:
+    """(label, elite) of the lowest and highest elite of every descriptor, then the fittest; each elite once."""
+    picks: dict[int, str] = {}
+    for d, n in enumerate(archive.names):
+        for label, i in ((f"least {n}", np.argmin(archive.descriptors[:, d])),
+                         (f"most {n}", np.argmax(archive.descriptors[:, d]))):
+            picks.setdefault(int(i), label)
+    picks.setdefault(int(np.argmax(archive.fitness)), "fittest")
+    return [(label, i) for i, label in picks.items()]
+
+
 def write_archive_figures(run_dir: Path, out: Path | None = None, x: str | None = None, y: str | None = None,
                           k: int = 6, overrides=(), episode=None) -> list[Path]:
     """heatmap.png, gallery.png, clusters.md and clusters.csv of a run's archive, into `out`."""
@@ -183,6 +196,23 @@ def write_archive_figures(run_dir: Path, out: Path | None = None, x: str | None 
                   + ", ".join(f"{n[:5]} {r[f'typical_{n}']:.2f}" for n in archive.names) for r in rows]
         paths.append(gallery(episode, genomes, titles, out / "gallery.png",
                              int(episode.world.spawn_seeds[0])))
+        picks = extremes(archive)
+        genomes = [ctrl.genome_from_json(archive.genomes[i], source=f"{run_dir}/archive.csv") for _, i in picks]
+        titles = [f"{lab}: {_genome_text(archive.genomes[i])}\n{label} {archive.fitness[i]:.3f}, "
+                  + ", ".join(f"{n[:5]} {archive.descriptors[i, d]:.2f}" for d, n in enumerate(archive.names))
+                  for lab, i in picks]
+        paths.append(gallery(episode, genomes, titles, out / "extremes.png", int(episode.world.spawn_seeds[0])))
+    return paths
+
+
+def archive_figures(run_dirs, out: Path) -> list[Path]:
+    """For `swarmlab.tools.report`: the archive figures of every run that has an archive, each
+    into out/archive_<run directory's name>/; runs without one are passed over."""
+    paths: list[Path] = []
+    for d in run_dirs:
+        d = Path(d)
+        if (d / "archive.npz").is_file():
+            paths += write_archive_figures(d, Path(out) / f"archive_{d.name}")
     return paths
 
 

@@ -542,6 +542,9 @@ def write_report(runs: list[RunData], out: Path, client=None, parent: str | None
             path = out / f"{name}.{ext}"
             fig.savefig(path, dpi=130)
             paths.append(path)
+    from swarmlab.tools.archive import archive_figures  # quality-diversity runs: their archives (docs/discovering.md)
+
+    paths += archive_figures([r.run_dir for r in runs], out)
     rows = comparison(groups)
     md = out / "comparison.md"
     md.write_text(markdown(rows))
