@@ -14,6 +14,7 @@ from conftest import ROOT, SMOKE, run_cli
 
 sys.path.insert(0, str(ROOT / "plugins"))
 import aggregation  # noqa: E402
+import polarisation  # noqa: E402
 import rate_encoder  # noqa: E402
 import two_zone  # noqa: E402
 import vote_decoder  # noqa: E402
@@ -296,3 +297,16 @@ def test_evaluate_and_plots_on_a_plugin_run(tmp_path):
     r = run_cli([str(run)], cwd=tmp_path, env=env, module="swarmlab.tools.plots")
     assert r.returncode == 0, r.stderr[-2000:]
     assert (run / "figures" / "episode.png").is_file() and (run / "figures" / "fitness.png").is_file()
+
+
+# -- polarisation (a descriptor) ------------------------------------------------------
+def test_polarisation_by_hand_and_inside_the_episode():
+    out = np.zeros(2)
+    th = np.array([0.0, 0.0, math.pi / 2, math.pi / 2])  # two east, two north: |(2, 2)| / 4
+    polarisation.tick(np.array([2.0]), np.zeros(4), np.zeros(4), np.cos(th), np.sin(th), np.ones(4),
+                      np.array([1.0, -1.0, 0.0, 2.0]), 4, out)
+    assert out == pytest.approx([math.sqrt(8) / 4, 4 / (4 * 2.0)])
+    ep = assembly.episode_for(["descriptor=polarisation", "world.ticks=60", "fitness.window=30",
+                               "descriptor.window=30"])
+    r = ep.run([np.array([1.0, 0.5, 1.0, 0.5])], [0])  # straight ahead at full speed: no turning
+    assert r.descriptors.shape == (1, 1, 2) and r.descriptors[0, 0, 1] == 0.0
