@@ -118,6 +118,7 @@ class NoveltyConfig(MapElitesConfig):
 # pyribs' archives, emitters and schedulers as plain data: every attribute, recursively, with
 # arrays copied, generators as their bit generator's state and callables left to the constructor
 _SKIP = "__skip__"
+_CODE = ("function", "method", "builtin_function_or_method", "partial", "module")
 
 
 def capture(obj: Any, seen: set | None = None) -> Any:
@@ -132,9 +133,8 @@ def capture(obj: Any, seen: set | None = None) -> Any:
         return {"__generator__": obj.bit_generator.state}
     if isinstance(obj, np.random.RandomState):
         return {"__randomstate__": list(obj.get_state())}
-    if callable(obj) and not hasattr(obj, "__dict__") or isinstance(obj, type) or type(obj).__name__ in (
-            "function", "method", "builtin_function_or_method", "partial", "module"):
-        return _SKIP
+    if isinstance(obj, type) or type(obj).__name__ in _CODE or (callable(obj) and not hasattr(obj, "__dict__")):
+        return _SKIP  # code, not state: the constructor makes it again
     if type(obj).__name__ in ("KDTree", "cKDTree"):
         return _SKIP  # derived from the archive's measures; rebuilt on restore (NoveltyMixin)
     if getattr(obj, "_not_captured", False):
