@@ -123,12 +123,13 @@ def test_a_qd_optimiser_without_descriptors_is_refused_in_one_line():
 
 
 TINY = ["epochs=3", "world.ticks=60", "fitness.window=30", "descriptor.window=30", "eval_seeds=0", "progress=false",
-        "figures=false", "~reporter.mlflow", "optimizer.batch_size=10", "checkpoint_every=1"]
+        "figures=false", "optimizer.batch_size=10", "checkpoint_every=1"]
+NO_MLFLOW = ["~reporter.mlflow"]
 
 
 @pytest.mark.parametrize("preset, extra", [
-    ("discover_symbolic", ["optimizer.emitters=2"]),
-    ("discover_snn", ["world.n_agents=4"]),
+    ("discover_symbolic", ["optimizer.emitters=2"]),  # with MLflow: the archive is logged
+    ("discover_snn", ["world.n_agents=4", *NO_MLFLOW]),
 ])
 def test_discover_presets_end_to_end(tmp_path, preset, extra):
     run = tmp_path / "run"
@@ -150,9 +151,18 @@ def test_discover_presets_end_to_end(tmp_path, preset, extra):
     assert {p.name for p in paths} == {"heatmap.png", "clusters.md", "clusters.csv", "gallery.png", "extremes.png"}
     assert "| cluster |" in (tmp_path / "figs" / "clusters.md").read_text()
 
+    if preset == "discover_symbolic":
+        from mlflow.tracking import MlflowClient
+
+        client = MlflowClient(f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+        exp = client.get_experiment_by_name("swarmlab")
+        (tracked,) = client.search_runs(exp.experiment_id, filter_string=f"tags.run_dir = '{run}'")
+        logged = {a.path for a in client.list_artifacts(tracked.info.run_id)}
+        assert {"archive.npz", "archive.csv"} <= logged
+
 
 def test_an_interrupted_discovery_resumes_bit_for_bit(tmp_path):
-    args = ["experiment=discover_symbolic", *TINY, "optimizer.emitters=2", "epochs=4"]
+    args = ["experiment=discover_symbolic", *TINY, *NO_MLFLOW, "optimizer.emitters=2", "epochs=4"]
     straight, cut = tmp_path / "straight", tmp_path / "cut"
     assert run_cli([*args, f"hydra.run.dir={straight}"], cwd=tmp_path, timeout=900).returncode == 0
     r = run_cli([*[a for a in args if a != "epochs=4"], "epochs=2", f"hydra.run.dir={cut}"], cwd=tmp_path,
