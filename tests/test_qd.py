@@ -186,3 +186,38 @@ def test_the_archive_tool_refuses_a_run_without_an_archive_in_one_line(tmp_path)
     assert r.returncode == 2 and len(lines) == 1 and "no archive" in lines[0], r.stderr
     r = run_cli([str(tmp_path), "clusters=0"], cwd=tmp_path, module="swarmlab.tools.archive", timeout=300)
     assert r.returncode == 2 and "clusters: expected an integer >= 1" in r.stderr
+
+
+@pytest.mark.parametrize("name", ["map_elites_eons", "novelty_eons"])
+def test_network_archives_resume_bit_exact(name):
+    """EONS's mutations as the emitter: a toy behaviour of each network (its size) stands in for
+    the episode, so the archive's moves are the optimiser's alone."""
+    from swarmlab.core.assembly import build_components, component_configs, compose
+
+    controller = build_components(component_configs(compose(["controller=snn"])))["controller"]
+    descriptor = SimpleNamespace(names=TOY_NAMES, ranges=((0.0, 30.0), (0.0, 60.0)))
+    cfg = {"name": name, "bins": [10, 10], "batch_size": 12}
+    if name == "novelty_eons":
+        cfg.update(novelty_threshold=1.0, k_neighbors=3)
+
+    def make():
+        return registry.optimizers.build(cfg, controller=controller, seed=5, descriptor=descriptor,
+                                         template=controller)
+
+    def run(opt, epochs):
+        for _ in range(epochs):
+            nets = opt.ask()
+            m = np.array([[n.num_neurons, n.num_synapses] for n in nets], dtype=float)
+            opt.tell(nets, -np.abs(m[:, 1] - 20.0), m)
+
+    straight = make()
+    run(straight, 3)
+    state = straight.state()
+    _assert_plain(state)
+    run(straight, 3)
+    resumed = make()
+    resumed.restore(state)
+    run(resumed, 3)
+    a, b = straight.archive_table(), resumed.archive_table()
+    assert np.array_equal(a["cells"], b["cells"]) and np.array_equal(a["fitness"], b["fitness"])
+    assert a["genomes"] == b["genomes"] and len(a["cells"]) > 1
