@@ -165,7 +165,7 @@ class Experiment:
         self.best = Best(validated=bool(self.spawns.seeds("validation")))
         self.optimizer = registry.optimizers.build(
             self.configs["optimizer"], controller=self.episode.controller, seed=self.settings.seed,
-            output_dir=self.run_dir, template=self.episode.controller,
+            output_dir=self.run_dir, template=self.episode.controller, descriptor=self.episode.descriptor,
         )
         # last: the MLflow reporter opens its store in a thread, which must not import alongside
         # the optimiser's guarded import (swarmlab.components.optimizers.cmaes.import_cma)
@@ -274,7 +274,10 @@ class Experiment:
                     scored = score_epoch(self.evaluator, self.episode, genomes, self.spawns, self.epoch,
                                          self.settings.seed, self.score_cache)
                     t2 = time.perf_counter()
-                    self.optimizer.tell(genomes, scored.fitness)
+                    if getattr(self.optimizer, "uses_descriptors", False):  # quality diversity
+                        self.optimizer.tell(genomes, scored.fitness, scored.descriptors)
+                    else:
+                        self.optimizer.tell(genomes, scored.fitness)
                     self.episodes += scored.episodes
                     self.validation_episodes += scored.validation_episodes
                     t3 = time.perf_counter()
