@@ -21,7 +21,7 @@ import pytest
 
 import swarmlab.__main__ as cli_main
 from conftest import DATA, run_cli
-from swarmlab.run import validate
+from swarmlab.run import checkpoints, validate
 from swarmlab.core.errors import ConfigError
 
 # the command line calls validate.preflight once the CLI is wired to it; until then the cases
@@ -47,23 +47,27 @@ def _setup(tmp: Path, kind: str | None) -> None:
         d.mkdir()
         (d / "history.jsonl").write_text('{"epoch": 1}\n')
         (d / "summary.json").write_text("{}\n")
-        (d / "checkpoint.pkl").write_bytes(pickle.dumps({"epoch": 1, "optimizer": {}}))
+        (d / "checkpoint.npz").write_bytes(checkpoints.dumps({"epoch": 1, "optimizer": {}}))
     elif kind == "corrupt_ckpt":
         d = tmp / "run"
         d.mkdir()
-        (d / "checkpoint.pkl").write_bytes(b"not a checkpoint")
+        (d / "checkpoint.npz").write_bytes(b"not a checkpoint")
     elif kind == "empty_ckpt":
         d = tmp / "run"
         d.mkdir()
-        (d / "checkpoint.pkl").write_bytes(b"")
+        (d / "checkpoint.npz").write_bytes(b"")
     elif kind == "list_ckpt":
         d = tmp / "run"
         d.mkdir()
-        (d / "checkpoint.pkl").write_bytes(pickle.dumps([1, 2, 3]))
+        (d / "checkpoint.npz").write_bytes(checkpoints.dumps([1, 2, 3]))
     elif kind == "negative_ckpt":
         d = tmp / "run"
         d.mkdir()
-        (d / "checkpoint.pkl").write_bytes(pickle.dumps({"epoch": -3, "optimizer": {}}))
+        (d / "checkpoint.npz").write_bytes(checkpoints.dumps({"epoch": -3, "optimizer": {}}))
+    elif kind == "pickle_ckpt":
+        d = tmp / "run"
+        d.mkdir()
+        (d / "checkpoint.pkl").write_bytes(pickle.dumps({"epoch": 1, "optimizer": {}}))
     elif kind == "no_ckpt":
         (tmp / "run").mkdir()
     else:
@@ -272,7 +276,9 @@ CLI = [
     ("resume={tmp}/nowhere", "resume", None, True),
     ("resume={tmp}/run", "resume", "no_ckpt", True),
     ("resume={tmp}/run", "resume", "corrupt_ckpt", True),
-    ("resume={tmp}/run/checkpoint.pkl", "resume", "empty_ckpt", True),
+    ("resume={tmp}/run/checkpoint.npz", "resume", "empty_ckpt", True),
+    ("resume={tmp}/run", "resume", "pickle_ckpt", True),
+    ("resume={tmp}/run/checkpoint.pkl", "resume", "pickle_ckpt", True),
     ("resume={tmp}/run", "resume", "list_ckpt", True),
     ("resume={tmp}/run", "resume", "negative_ckpt", True),
     ("resume={tmp}/done", "resume", "finished", True),

@@ -100,7 +100,7 @@ def test_snn_run_outputs_share_one_mode(tmp_path):
     run_dir.mkdir()
     experiment.run(cfg, run_dir)
     modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in run_dir.iterdir() if p.is_file() and p.name != rundir.LOCK}
-    assert {"best_network.json", "best_genome.json", "history.jsonl", "checkpoint.pkl", "summary.json"} <= set(modes)
+    assert {"best_network.json", "best_genome.json", "history.jsonl", "checkpoint.npz", "summary.json"} <= set(modes)
     assert set(modes.values()) == {usual_mode()}, modes
 
 

@@ -79,7 +79,7 @@ def test_reporter_list_picks_exactly_these(tmp_path):
                 cwd=tmp_path, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     names = {p.name for p in run.iterdir()}
-    assert {"history.jsonl", "checkpoint.pkl", "best_genome.json", "summary.json"} <= names
+    assert {"history.jsonl", "checkpoint.npz", "best_genome.json", "summary.json"} <= names
     # no test scores, no figures, no tracking store, no lock or empty log left in a finished run
     assert not names & {"heldout_2.json", "figures", ".swarmlab.lock", "swarmlab.log"}
     assert not (tmp_path / "outputs" / "mlflow.db").exists()

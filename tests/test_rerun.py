@@ -1,7 +1,6 @@
 """Running again in a used directory: finished -> refused, interrupted -> resumed, abandoned -> clean start;
 interrupts end in one line; MLflow never holds a step twice."""
 import json
-import pickle
 import shlex
 import signal
 import subprocess
@@ -11,7 +10,7 @@ import time
 import pytest
 
 from conftest import SMOKE, run_cli
-from swarmlab.run import rundir
+from swarmlab.run import checkpoints, rundir
 
 TINY = [*SMOKE, "+reporter=mlflow", "optimizer.popsize=6", "seed=1"]  # MLflow: each step logged once
 VOLATILE = {"sim_seconds", "opt_seconds", "epoch_seconds", "wall_seconds"}
@@ -83,7 +82,7 @@ def test_resume_repairs_history_and_logs_every_step_once(tmp_path):
     d = tmp_path / "run"
     base = TINY + ["checkpoint_every=1", f"hydra.run.dir={d}"]
     assert run_cli(base + ["epochs=2"], cwd=tmp_path).returncode == 0
-    at_two = (d / "checkpoint.pkl").read_bytes()
+    at_two = (d / "checkpoint.npz").read_bytes()
     (d / "summary.json").unlink()
     assert run_cli(base + ["epochs=4"], cwd=tmp_path).returncode == 0  # an interrupted run continues
     straight = stable(d)
@@ -91,7 +90,7 @@ def test_resume_repairs_history_and_logs_every_step_once(tmp_path):
 
     # as if killed after logging epoch 4 with the checkpoint still at epoch 2, mid-way through a line
     (d / "summary.json").unlink()
-    (d / "checkpoint.pkl").write_bytes(at_two)
+    (d / "checkpoint.npz").write_bytes(at_two)
     with open(d / "history.jsonl", "a") as f:
         f.write('{"epoch": 5, "be')
     r = run_cli(base + ["epochs=4"], cwd=tmp_path)
@@ -108,10 +107,10 @@ def test_resume_with_other_settings_is_refused(tmp_path):
     d = tmp_path / "run"
     assert run_cli(TINY + ["epochs=2", "~reporter.mlflow", f"hydra.run.dir={d}"], cwd=tmp_path).returncode == 0
     (d / "summary.json").unlink()
-    before = (d / "checkpoint.pkl").read_bytes()
+    before = (d / "checkpoint.npz").read_bytes()
     r = run_cli(TINY + ["epochs=3", "~reporter.mlflow", "optimizer.popsize=8", f"hydra.run.dir={d}"], cwd=tmp_path)
     assert r.returncode == 2 and "optimizer.popsize" in one_line(r)
-    assert (d / "checkpoint.pkl").read_bytes() == before and epochs(d) == [1, 2]
+    assert (d / "checkpoint.npz").read_bytes() == before and epochs(d) == [1, 2]
 
 
 def test_a_directory_in_use_is_refused(tmp_path):
@@ -126,7 +125,7 @@ def test_a_directory_in_use_is_refused(tmp_path):
 def test_failed_resume_leaves_the_directory_as_it_was(tmp_path):
     d = tmp_path / "run"
     d.mkdir()
-    (d / "checkpoint.pkl").write_bytes(pickle.dumps({"epoch": 2, "optimizer": {"es": b"garbage"}}))
+    (d / "checkpoint.npz").write_bytes(checkpoints.dumps({"epoch": 2, "optimizer": {"es": b"garbage"}}))
     (d / "history.jsonl").write_text('{"epoch": 1}\n{"epoch": 2}\n')
     before = sorted(p.name for p in d.iterdir())
     r = run_cli([f"resume={d}", "epochs=3", "~reporter.mlflow", "progress=false"], cwd=tmp_path)
@@ -142,7 +141,7 @@ def test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resume
                             stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
-        if (d / "checkpoint.pkl").exists() and (d / "history.jsonl").exists() and len(epochs(d)) >= 3:
+        if (d / "checkpoint.npz").exists() and (d / "history.jsonl").exists() and len(epochs(d)) >= 3:
             break
         time.sleep(0.02)
     proc.send_signal(sig)
@@ -150,7 +149,7 @@ def test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resume
     assert proc.returncode == 128 + sig, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in err, err
-    ckpt = pickle.loads((d / "checkpoint.pkl").read_bytes())["epoch"]
+    ckpt = checkpoints.load(d / "checkpoint.npz")["epoch"]
     assert f"interrupted by {signal.Signals(sig).name}" in lines[0]
     assert f"the checkpoint holds epoch {ckpt}" in lines[0] and "resume with: " in lines[0]
     assert not (d / "summary.json").exists()

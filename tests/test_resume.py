@@ -41,7 +41,7 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, pipeline):
     deadline = time.time() + 300
     while time.time() < deadline and proc.poll() is None:
         h = killed / "history.jsonl"
-        if (killed / "checkpoint.pkl").exists() and h.exists() and len(h.read_text().splitlines()) >= 4:
+        if (killed / "checkpoint.npz").exists() and h.exists() and len(h.read_text().splitlines()) >= 4:
             os.kill(proc.pid, signal.SIGKILL)
             break
         time.sleep(0.01)
@@ -73,7 +73,7 @@ def test_sigkill_then_resume_is_bit_identical(tmp_path, pipeline):
 def test_corrupt_checkpoint_one_line_and_untouched(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
-    (run / "checkpoint.pkl").write_bytes(b"not a checkpoint")
+    (run / "checkpoint.npz").write_bytes(b"not a checkpoint")
     (run / "history.jsonl").write_text('{"epoch": 1}\n')
     before = {p.name: p.read_bytes() for p in run.iterdir()}
     r = run_cli([f"resume={run}", "epochs=2", "~reporter.mlflow"], cwd=tmp_path)

@@ -3,7 +3,7 @@
 
   history     history.jsonl, one line per epoch (durable before every checkpoint)
   progress    the progress bar (`progress=false` hides it) and the first-compile line
-  checkpoint  best_genome.json (+ the controller's extra files) and checkpoint.pkl every
+  checkpoint  best_genome.json (+ the controller's extra files) and checkpoint.npz every
               `checkpoint_every` epochs and at the end (`swarmlab.run.checkpoints`); last of all
   test        the best controller on the held-out spawns (`eval_seeds`): heldout_<n>.json,
               summary.json's `heldout`, published as heldout_mean ... heldout_max

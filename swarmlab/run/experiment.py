@@ -10,7 +10,7 @@ mlflow, and plugins'). Outputs in the run directory (Hydra's output directory un
   history.jsonl        one line per epoch: best / mean / min / max, every fitness (on the epoch's
                        spawns; with racing also raced / raced_best), times
   best_genome.json     the best controller found so far
-  checkpoint.pkl       the run's state, for resume (`swarmlab.run.checkpoints`)
+  checkpoint.npz       the run's state, for resume (`swarmlab.run.checkpoints`)
   summary.json         written last, only when the run ends normally
 
 What running again in a used directory means (finished: refused; interrupted: resumed;
@@ -280,6 +280,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
         if s == "abandoned":
             rundir.set_aside(run_dir)
+        checkpoints.remove_stale_temporaries(run_dir)  # a write a kill cut short; no other writer holds the lock
         before = set(os.listdir(run_dir))
         try:
             exp = Experiment(cfg, run_dir)

@@ -5,7 +5,7 @@ A directory is in one of four states, decided by its files:
 - **new**: nothing of a run yet (Hydra's `.hydra/` only): start;
 - **finished**: `summary.json` is there: refused in one line (pick a new directory);
   a finished run is never appended to;
-- **interrupted**: `checkpoint.pkl` and no `summary.json`: resumed from the checkpoint;
+- **interrupted**: `checkpoint.npz` and no `summary.json`: resumed from the checkpoint;
   history lines past the checkpoint (and a partial last line) are dropped and re-run, and
   the MLflow run continues from the step after the last one the store holds;
 - **abandoned**: run outputs (history, best genome) but no checkpoint: the old outputs are
@@ -41,6 +41,8 @@ RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "ch
 
 def checkpoint_path(resume: Any) -> Path:
     path = Path(str(resume))
+    if path.is_dir() and not (path / CHECKPOINT).exists() and (path / checkpoints.LEGACY).exists():
+        return path / checkpoints.LEGACY  # refused by name when read
     return path / CHECKPOINT if path.is_dir() else path
 
 
@@ -48,7 +50,7 @@ def state(run_dir: Path) -> str:
     run_dir = Path(run_dir)
     if (run_dir / SUMMARY).exists():
         return "finished"
-    if (run_dir / CHECKPOINT).exists():
+    if checkpoints.exists(run_dir):
         return "interrupted"
     if any((run_dir / name).exists() for name in (HISTORY, "best_genome.json")):  # written by every run
         return "abandoned"
@@ -62,7 +64,7 @@ def check_reusable(run_dir: Path, key: str = "hydra.run.dir") -> str:
         raise ConfigError(f"{key}: {run_dir} holds a finished run (summary.json); pick a new directory "
                           f"(or delete this one to run it again)")
     if s == "interrupted":
-        checkpoints.load(Path(run_dir) / CHECKPOINT)
+        checkpoints.load(checkpoint_path(run_dir))
     return s
 
 

@@ -157,7 +157,7 @@ def tracked_run(run_dir: Path):
     from swarmlab.run.tracking import MlflowConfig, resolve_uri
 
     run_dir = Path(run_dir)
-    checkpoint = run_dir / "checkpoint.pkl"
+    checkpoint = run_dir / checkpoints.NAME
     if not is_run_dir(run_dir) or not checkpoint.is_file():
         return None
     try:

@@ -5,7 +5,6 @@ loop does not know which optimiser it drives. pycma minimises, so it is told -fi
 """
 from __future__ import annotations
 
-import pickle
 import sys
 import warnings
 from dataclasses import dataclass
@@ -129,9 +128,153 @@ class CMAES(Optimizer):
 
     # pycma samples through numpy's global generator, so an exact resume restores it too
     def state(self) -> dict:
-        return {"es": pickle.dumps(self.es), "best": self._best, "np_global": np.random.get_state()}
+        return {"format": "swarmlab-cmaes-2", "es": es_state(self.es), "best": self._best,
+                "np_global": np.random.get_state()}
 
     def restore(self, state: dict) -> None:
-        self.es = pickle.loads(state["es"])
-        self._best = state["best"]
+        if state.get("format") != "swarmlab-cmaes-2":
+            raise ValueError(f"cmaes.restore: not a CMA-ES state (format {state.get('format')!r})")
+        self.es = restore_es(self.es, state["es"])
+        best = state["best"]
+        self._best = None if best is None else (np.asarray(best[0], dtype=float), float(best[1]))
         np.random.set_state(state["np_global"])
+
+
+# -- pycma's state as data --------------------------------------------------------------
+# pycma has no data-only state format, and pickling its CMAEvolutionStrategy would make a
+# checkpoint that runs code when read. Its state is a graph of pycma objects over plain
+# values and arrays, so it is written as that graph: each pycma object as its class name
+# and attributes (dict and list subclasses with their items), shared objects and arrays once
+# (later uses refer back, as a pickle would). It is read back onto the strategy this run
+# built from the same config: objects are reused where the new strategy has one of the same
+# class, else made with the class's __new__ alone (pycma's classes only; no __init__, no
+# __setstate__ runs). The options (the config, already compared by the resume) and the log
+# writer's file names are the new strategy's own; so are functions and methods, which are
+# never written.
+_KEPT_CLASSES = {"cma.options_parameters.CMAOptions": "opts"}
+# the log writer's counters are state, its file names are this run's (a file must not choose where to write)
+_KEPT_ATTRS = {"cma.logger.CMADataLogger": {"name_prefix", "file_names", "file_stoppings", "file_parameters",
+                                            "key_names", "_key_names_with_annotation"},
+               "cma.evolution_strategy.CMAEvolutionStrategy": {"inputargs", "inopts"}}
+
+
+def _class_name(cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def _is_pycma(obj) -> bool:
+    module = type(obj).__module__ or ""
+    return module == "cma" or module.startswith("cma.")
+
+
+def es_state(es) -> dict:
+    """The strategy `es` as a tree of plain values and numpy arrays (`swarmlab.run.checkpoints`' types)."""
+    ids: dict[int, int] = {}
+    keep = (type(None), bool, int, float, str, bytes, np.generic)
+
+    def enc(v):
+        if isinstance(v, keep):
+            return v
+        if id(v) in ids:
+            return {"ref": ids[id(v)]}
+        if isinstance(v, np.ndarray):
+            if v.dtype.hasobject:
+                return {"keep": True}
+            ids[id(v)] = n = len(ids)
+            return {"id": n, "array": v}
+        if type(v) is tuple:
+            return {"tuple": [enc(x) for x in v]}
+        if type(v) in (list, dict) or _is_pycma(v):
+            if _is_pycma(v) and _class_name(type(v)) in _KEPT_CLASSES:
+                return {"keep": _KEPT_CLASSES[_class_name(type(v))]}
+            ids[id(v)] = n = len(ids)
+            node: dict = {"id": n}
+            if _is_pycma(v):
+                node["class"] = _class_name(type(v))
+                kept = _KEPT_ATTRS.get(node["class"], ())
+                node["attrs"] = {k: {"keep": True} if k in kept else enc(x)
+                                 for k, x in (vars(v).items() if hasattr(v, "__dict__") else ())}
+            if isinstance(v, dict):
+                node["dict"] = [[enc(k), enc(x)] for k, x in v.items()]
+            elif isinstance(v, list):
+                node["list"] = [enc(x) for x in v]
+            return node
+        return {"keep": True}  # a function, method, class or foreign object: the new strategy's own
+
+    return enc(es)
+
+
+_MISSING = object()
+
+
+def _pycma_class(name: str) -> type:
+    """A pycma class by its name, from modules already imported (nothing is imported for a file)."""
+    for module in sorted((m for m in sys.modules if m == "cma" or m.startswith("cma.")), key=len, reverse=True):
+        if name.startswith(module + "."):
+            obj = sys.modules[module]
+            for part in name[len(module) + 1:].split("."):
+                obj = getattr(obj, part, None)
+            if isinstance(obj, type) and _class_name(obj) == name:
+                return obj
+    raise ValueError(f"cmaes state: {name!r} is not a pycma class")
+
+
+def restore_es(fresh, tree: dict):
+    """The strategy of `es_state`'s tree, read onto `fresh` (built by this run from the same config)."""
+    made: dict[int, object] = {}
+    claimed: set[int] = set()
+
+    def dec(old, v):
+        if not isinstance(v, dict):
+            return v
+        if "keep" in v:
+            if old is _MISSING and v["keep"] in _KEPT_CLASSES.values():
+                return vars(fresh)[v["keep"]]  # e.g. the stop conditions' reference to the options, made lazily
+            if old is _MISSING:
+                raise ValueError("cmaes state: a kept value the new strategy does not have")
+            return old
+        if "ref" in v:
+            return made[v["ref"]]
+        if "tuple" in v:
+            items = v["tuple"]
+            olds = list(old) if type(old) is tuple and len(old) == len(items) else [_MISSING] * len(items)
+            return tuple(dec(o, x) for o, x in zip(olds, items))
+        n = v["id"]
+        if "array" in v:
+            made[n] = a = np.array(v["array"], copy=True)
+            return a
+        if id(old) in claimed:
+            old = _MISSING  # the new strategy shares an object the saved one did not: make another
+        if "class" in v:
+            cls = type(old) if old is not _MISSING and _class_name(type(old)) == v["class"] else _pycma_class(v["class"])
+            obj = old if type(old) is cls else cls.__new__(cls)
+        elif "dict" in v:
+            obj = old if type(old) is dict else {}
+        else:
+            obj = old if type(old) is list else []
+        made[n] = obj
+        claimed.add(id(obj))
+        if "class" in v:
+            if v["class"] in _KEPT_CLASSES:
+                raise ValueError(f"cmaes state: {v['class']} is this run's own, not read from a file")
+            attrs = vars(obj)
+            kept = _KEPT_ATTRS.get(v["class"], ())  # whatever the file says
+            new = {k: dec(attrs.get(k, _MISSING), {"keep": True} if k in kept else x) for k, x in v["attrs"].items()}
+            attrs.clear()
+            attrs.update(new)
+        if "dict" in v:
+            pairs = [(dec(_MISSING, k), x) for k, x in v["dict"]]
+            new = [(k, dec(dict.get(obj, k, _MISSING), x)) for k, x in pairs]
+            dict.clear(obj)
+            dict.update(obj, new)
+        if "list" in v:
+            olds = list.copy(obj) if len(obj) == len(v["list"]) else [_MISSING] * len(v["list"])
+            new = [dec(o, x) for o, x in zip(olds, v["list"])]
+            list.clear(obj)
+            list.extend(obj, new)
+        return obj
+
+    es = dec(fresh, tree)
+    if type(es) is not type(fresh):
+        raise ValueError("cmaes state: not a CMAEvolutionStrategy")
+    return es
