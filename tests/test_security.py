@@ -176,3 +176,41 @@ def test_pickle_load_is_nowhere_in_the_package():
     for path in root.rglob("*.py"):
         text = path.read_text()
         assert "pickle.load" not in text and "Unpickler" not in text, path
+
+
+# -- plugins -------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["cma", "json"])
+def test_a_plugin_named_like_an_installed_module_is_refused(tmp_path, name):
+    marker = tmp_path / "PWNED"
+    (tmp_path / "plugins").mkdir()
+    (tmp_path / "plugins" / f"{name}.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    r = run_cli([*TINY, f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path)
+    assert r.returncode == 2
+    line = _one_line(r)
+    assert f"{name}.py" in line and f"installed module {name}" in line
+    assert not marker.exists()  # refused before it is imported
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
+def test_plugin_folders_come_after_installed_modules(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "plugins").mkdir()
+    code = ("import sys; from swarmlab.core import plugins; plugins.load_plugins(); "
+            "d = str(plugins.plugin_dirs()[0]); import cma; "
+            "print(sys.path.index(d) > max(i for i, p in enumerate(sys.path) if 'site-packages' in p))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "True", r.stderr
+
+
+def test_a_module_that_registers_nothing_is_reported(tmp_path):
+    (tmp_path / "plugins").mkdir()
+    (tmp_path / "plugins" / "helpers.py").write_text("VALUE = 1\n")
+    (tmp_path / "plugins" / "_private.py").write_text("VALUE = 2\n")  # skipped by discovery: not reported
+    r = run_cli([*TINY, f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    said = [ln for ln in r.stderr.splitlines() if "registers no component" in ln]
+    assert len(said) == 1 and "helpers.py" in said[0], r.stderr
+    assert "_private" not in r.stderr

@@ -3,8 +3,12 @@
 Sources, in order: the `swarmlab.plugins` entry-point group of installed packages,
 every module or package in `./plugins/`, and each directory in $SWARMLAB_PLUGINS
 (os.pathsep-separated; a directory that does not exist is an error). A plugin directory
-is put on sys.path and on $PYTHONPATH, so its modules import by plain name in every
-process, workers and cluster jobs included (compiled episode kernels import them too).
+is appended to sys.path and to $PYTHONPATH, so its modules import by plain name in every
+process, workers and cluster jobs included (compiled episode kernels import them too). A
+plugin never replaces an installed module: a plugin file named like one (`plugins/cma.py`)
+is refused in one line naming both, before it is imported. A module that registers no
+component is reported on stderr (a helper module can be named `_name.py`, which discovery
+skips).
 A plugin directory may hold a `conf/` tree of YAML options (`conf/<group>/<option>.yaml`,
 `conf/experiment/<preset>.yaml`); Hydra finds it through swarmlab's search-path plugin
 (`SwarmlabSearchPath`, below), so those options work exactly like built-ins.
@@ -52,7 +56,7 @@ def _export(dirs: list[Path]) -> None:
     """Make the plugin directories importable here and in every child process."""
     for d in dirs:
         if str(d) not in sys.path:
-            sys.path.insert(0, str(d))
+            sys.path.append(str(d))  # last: an installed module is never shadowed by a plugin's
     for var in ("PYTHONPATH", ENV):
         parts = [p for p in os.environ.get(var, "").split(os.pathsep) if p]
         for d in dirs:
@@ -60,6 +64,42 @@ def _export(dirs: list[Path]) -> None:
                 parts.append(str(d))
         if parts:
             os.environ[var] = os.pathsep.join(parts)
+
+
+def _taken_by(name: str, item: Path) -> str | None:
+    """Where an installed (or built-in) module of the plugin's name lives, when not in the plugin's folder."""
+    import importlib.util
+
+    if name in sys.builtin_module_names:
+        return "a built-in module"
+    try:
+        mod = sys.modules.get(name)
+        origin = getattr(mod, "__file__", None) if mod is not None else None
+        if mod is None:
+            spec = importlib.util.find_spec(name)  # the plugin folders come last on sys.path
+            origin = None if spec is None else (spec.origin or next(iter(spec.submodule_search_locations or []), None))
+        elif origin is None:
+            return f"the module {name} already imported"
+    except (ImportError, ValueError):
+        return None
+    if origin is None or origin in ("built-in", "frozen"):
+        return None if origin is None else f"a {origin} module"
+    here = item.resolve().parent
+    return None if Path(origin).resolve().is_relative_to(here) else origin
+
+
+def _report_empty(name: str, source: str) -> None:
+    """A plugin module that registered nothing: said once (child processes inherit the note)."""
+    from swarmlab.core import registry
+
+    if any(o == name or o.startswith(name + ".") for r in registry.REGISTRIES.values() for o in r.origins()):
+        return
+    said = [p for p in os.environ.get("SWARMLAB_PLUGINS_REPORTED", "").split(os.pathsep) if p]
+    if source in said:
+        return
+    print(f"swarmlab: {source}: registers no component (not a plugin? a helper module can be named "
+          f"_{name}.py, which plugin discovery skips)", file=sys.stderr)
+    os.environ["SWARMLAB_PLUGINS_REPORTED"] = os.pathsep.join([*said, source])
 
 
 def _import(name: str, source: str, load) -> None:
@@ -100,7 +140,13 @@ def load_plugins() -> list[str]:
                 continue
             if item.suffix == ".py" or (item / "__init__.py").is_file():
                 name = item.stem
+                if name not in _LOADED:
+                    taken = _taken_by(name, item)
+                    if taken is not None:
+                        raise ConfigError(f"{item}: a plugin may not be named like the installed module {name} "
+                                          f"({taken}); rename the plugin")
                 _import(name, str(item), lambda name=name: importlib.import_module(name))
+                _report_empty(name, str(item))
     return sorted(_LOADED)
 
 

@@ -145,6 +145,10 @@ class Registry:
                 raise ConfigError(f"{origin}: {self.group}={e.name}: kernel_module {module_name} does not define "
                                   f"{', '.join(missing)} (see the compiled parts in swarmlab/core/contracts.py)")
 
+    def origins(self) -> set[str]:
+        """The modules that registered this group's options (no loading)."""
+        return {e.origin for e in self._entries.values()}
+
     def forget(self, origin: str) -> None:
         """Drop what module `origin` registered (a plugin that failed its checks)."""
         for name in [n for n, e in self._entries.items() if e.origin == origin]:
