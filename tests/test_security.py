@@ -214,3 +214,46 @@ def test_a_module_that_registers_nothing_is_reported(tmp_path):
     said = [ln for ln in r.stderr.splitlines() if "registers no component" in ln]
     assert len(said) == 1 and "helpers.py" in said[0], r.stderr
     assert "_private" not in r.stderr
+
+
+# -- a refusal rewrites nothing ------------------------------------------------------------
+def _interrupted_copy(finished: Path, tmp_path: Path) -> Path:
+    d = tmp_path / "run"
+    shutil.copytree(finished, d)
+    (d / "summary.json").unlink()
+    return d
+
+
+@pytest.mark.parametrize("how", ["resume", "plain"])
+def test_a_refused_resume_leaves_the_directory_byte_identical(finished, tmp_path, how):
+    d = _interrupted_copy(finished, tmp_path)
+    before = _listing(d)
+    args = ([f"resume={d}", "world.n_agents=12"] if how == "resume"
+            else [*TINY, "epochs=2", "world.n_agents=12", f"hydra.run.dir={d}"])
+    r = run_cli(args, cwd=tmp_path)
+    assert r.returncode == 2 and "world.n_agents" in _one_line(r)
+    assert _listing(d) == before  # .hydra/config.yaml and overrides.yaml included
+    r = run_cli([f"resume={d}", "epochs=3"], cwd=tmp_path)  # the run's own settings still resume it
+    assert r.returncode == 0, r.stderr
+    assert checkpoints.load(d / checkpoints.NAME)["config"]["world"]["n_agents"] == 10
+
+
+def test_a_directory_in_use_is_refused_before_hydra_writes(finished, tmp_path):
+    from swarmlab.run import rundir
+
+    d = _interrupted_copy(finished, tmp_path)
+    (d / rundir.LOCK).touch()
+    before = _listing(d)
+    with rundir.DirLock(d):
+        r = run_cli([f"resume={d}", "epochs=3"], cwd=tmp_path)
+    assert r.returncode == 2 and "in use" in _one_line(r)
+    assert _listing(d) == before
+
+
+def test_a_checkpoint_temporary_left_by_a_kill_is_removed(finished, tmp_path):
+    d = _interrupted_copy(finished, tmp_path)
+    stale = d / f".{checkpoints.NAME}.99999999.tmp"
+    stale.write_bytes(b"half a checkpoint")
+    r = run_cli([f"resume={d}", "epochs=3"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not stale.exists() and not list(d.glob(".*.tmp"))

@@ -121,6 +121,39 @@ def check_same_config(saved: dict | None, now: dict, path: Path) -> None:
                               f"has {k}={b.get(k, '(unset)')}; resume with the run's own settings")
 
 
+def check_before_writing(cfg: Any, run_dir: Path) -> None:
+    """What the run would refuse in `run_dir` (the directory in use by another process, a
+    checkpoint made with other settings), checked before Hydra writes its `.hydra/` files
+    there, so a refusal leaves the directory as it was. `cfg` is the composed config (its
+    `hydra` node is left out of the comparison). The run checks both again under its lock."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        return
+    if (run_dir / LOCK).exists():  # a probe that creates no file: only an existing lock can be held
+        from filelock import FileLock, Timeout
+
+        probe = FileLock(str(run_dir / LOCK))
+        try:
+            probe.acquire(timeout=0)
+        except Timeout:
+            raise ConfigError(f"{run_dir}: the run directory is in use by another swarmlab process") from None
+        probe.release()
+    if state(run_dir) != "interrupted":
+        return
+    ckpt = checkpoint_path(run_dir)
+    saved = checkpoints.load(ckpt)
+    try:
+        from omegaconf import OmegaConf, open_dict
+
+        now = cfg.copy()
+        with open_dict(now):
+            now.pop("hydra", None)
+        now = OmegaConf.to_container(now, resolve=True)
+    except Exception:
+        return  # a value only the run can resolve: compared by the run itself
+    check_same_config(saved.get("config"), now, ckpt)
+
+
 class DirLock:
     """One process per run directory."""
 

@@ -237,10 +237,12 @@ def check_run_dir(cfg: DictConfig) -> None:
     except Exception:
         return  # an unresolvable directory (interpolations of the runtime): checked by the run itself
     check_creatable(key, directory, "output directory")
-    if key == "hydra.run.dir" and cfg.get("resume") is None:
+    if key == "hydra.run.dir":
         from swarmlab.run import rundir
 
-        rundir.check_reusable(directory)
+        if cfg.get("resume") is None:
+            rundir.check_reusable(directory)
+        rundir.check_before_writing(cfg, directory)  # a refusal must not let Hydra rewrite .hydra/ first
 
 
 # ---------------------------------------------------------------------------------------------- entry
