@@ -1,7 +1,8 @@
 """Output files are written whole or not at all: write a temporary file, then rename.
 
 Files get the usual permissions (0666 less the umask, like any other file the user makes),
-and a failed write (a full disk) leaves neither a partial file nor the temporary one.
+and a failed write (a full disk) leaves neither a partial file nor the temporary one. A
+device node, fifo or socket in the file's place is refused, never replaced.
 """
 from __future__ import annotations
 
@@ -14,7 +15,11 @@ from swarmlab.core.errors import ConfigError
 
 
 def atomic_write_bytes(path: Path, data: bytes, sync: bool = False) -> None:
+    import stat
+
     path = Path(path)
+    if path.exists() and not stat.S_ISREG(path.stat().st_mode):  # a device, fifo or socket is never replaced
+        raise ConfigError(f"{path}: not a regular file; swarmlab replaces only regular files")
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)

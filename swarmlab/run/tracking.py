@@ -96,7 +96,7 @@ def store_lock(uri: str, seconds: float = 300.0):
         return
     from filelock import FileLock, Timeout
 
-    lock = FileLock(str(db) + ".lock", mode=0o666)
+    lock = FileLock(str(db) + ".lock")  # 0666 less the umask, like every file swarmlab makes
     try:
         lock.acquire(timeout=seconds)
     except Timeout:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-animate"
 USAGE = (f"usage: {PROG} genome=PATH [spawn=S] [agent=A] [out=PATH.mp4|.gif] [every=1] "
@@ -615,9 +615,11 @@ def render(rec: Recording, out: Path, agent: int = 0, every: int = 1, fps: int =
 
 # -- command line -------------------------------------------------------------------------------
 # spawn defaults to the first training spawn; every and width to 1 and 1280 (MP4) or 2 and 640 (GIF)
-KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0)), cli.Key("agent", cli.integer(0), 0),
-        cli.Key("out"), cli.Key("every", cli.integer(1)), cli.Key("fps", cli.integer(1), 30),
-        cli.Key("ticks", cli.integer(1)), cli.Key("trail", cli.integer(0), 100), cli.Key("width", cli.integer(160)))
+KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0, maximum=cli.MAX_SEED)),
+        cli.Key("agent", cli.integer(0, maximum=cli.MAX_COUNT), 0), cli.Key("out"),
+        cli.Key("every", cli.integer(1, maximum=cli.MAX_COUNT)), cli.Key("fps", cli.integer(1, maximum=240), 30),
+        cli.Key("ticks", cli.integer(1, maximum=cli.MAX_COUNT)), cli.Key("trail", cli.integer(0, maximum=cli.MAX_COUNT), 100),
+        cli.Key("width", cli.integer(160, maximum=7680)))  # 8K: a frame buffer of a few hundred MB at most
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
@@ -667,6 +669,7 @@ def main(argv: list[str] | None = None) -> None:
         out = Path(own["out"]) if own["out"] else default_out(genome_path, spawn, agent)
         if out.suffix.lower() not in (".mp4", ".gif"):
             raise ConfigError(f"out={out}: expected a .mp4 or .gif file name")
+        inputs.check_out_file("out", out)
         info = render(record(episode, genome, spawn), out, agent=agent, **opts)
     from swarmlab.tools.evaluate import log_to_run
 

@@ -33,16 +33,27 @@ class Key:
         return text if self.type is None else self.type(text, self.name)
 
 
-def integer(minimum: int, expected: str | None = None) -> Callable[[str, str], int]:
-    """An integer >= minimum; `expected` words the refusal (default: 'an integer >= minimum')."""
+MAX_SEED = 2**63 - 1  # spawn seeds are int64 in the compiled episode (world.spawn_seeds: [0, 2**63))
+MAX_SPAWNS = 100_000  # spawns one command scores (1000x the paper's held-out 100)
+MAX_COUNT = 10**7  # ticks, agents, trail lengths, frame steps
+
+
+def integer(minimum: int, expected: str | None = None, maximum: int | None = None) -> Callable[[str, str], int]:
+    """An integer in [minimum, maximum]; `expected` words the refusal (default: 'an integer >= minimum'
+    or 'an integer in [minimum, maximum]'). The maximum keeps a typo (`width=128000`) from
+    overflowing or allocating before any work."""
+    if expected is None:
+        expected = f"an integer >= {minimum}" if maximum is None else f"an integer in [{minimum}, {maximum}]"
+    elif maximum is not None:
+        expected = f"{expected}, at most {maximum}"
 
     def parse(text: str, key: str) -> int:
         try:
-            number = int(text)
+            number = int(text) if len(text) <= 40 else None  # int() of a huge string is slow and never in range
         except ValueError:
             number = None
-        if number is None or number < minimum:
-            raise ConfigError(f"{key}: expected {expected or f'an integer >= {minimum}'}, got {text!r}")
+        if number is None or number < minimum or (maximum is not None and number > maximum):
+            raise ConfigError(f"{key}: expected {expected}, got {text!r}")
         return number
 
     return parse

@@ -25,12 +25,12 @@ from pathlib import Path
 
 from swarmlab.core.errors import ConfigError
 from swarmlab.core.paths import genome_path as genome_path_of
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-evaluate"
 USAGE = f"usage: {PROG} genome=PATH [seeds=100] [first_seed=1] [output=PATH] [overrides ...]"
-KEYS = (cli.Key("genome", required=True), cli.Key("seeds", cli.integer(1, "a positive integer"), 100),
-        cli.Key("first_seed", cli.integer(0, "a non-negative integer"), 1), cli.Key("output"))
+KEYS = (cli.Key("genome", required=True), cli.Key("seeds", cli.integer(1, "a positive integer", cli.MAX_SPAWNS), 100),
+        cli.Key("first_seed", cli.integer(0, "a non-negative integer", cli.MAX_SEED - cli.MAX_SPAWNS), 1), cli.Key("output"))
 
 
 def parse(argv: list[str]) -> tuple[dict, list[str]]:
@@ -213,6 +213,9 @@ def main(argv: list[str] | None = None) -> None:
         genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
         seeds = list(range(own["first_seed"], own["first_seed"] + own["seeds"]))
         out = Path(own["output"] or default_output(genome_path, own["seeds"], own["first_seed"], overrides))
+        inputs.check_out_file("output", out)
+        if is_run_dir(genome_path.parent):
+            inputs.check_run_config(genome_path.parent)
         report = evaluate(genome_path, seeds, overrides)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(out, report)

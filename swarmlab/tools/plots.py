@@ -230,6 +230,11 @@ def main(argv: list[str] | None = None) -> None:
             raise ConfigError(f"{run_dir}: no history.jsonl (not a run directory)")
         from swarmlab.core.assembly import load_run
 
+        from swarmlab.tools import inputs
+
+        inputs.check_out_dir("figures", run_dir / "figures")
+        if (run_dir / ".hydra" / "config.yaml").is_file():
+            inputs.check_run_dir(run_dir)
         episode = genome = None
         spawn = 0
         if (run_dir / ".hydra" / "config.yaml").is_file():

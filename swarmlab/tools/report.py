@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -40,13 +39,13 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-report"
 USAGE = (f"usage: {PROG} DIR [DIR ...] | parent=RUN_ID | experiment=NAME "
          "[out=DIR] [eval_seeds=100] [tracking_uri=URI] [mlflow=true|false]")
 KEYS = (cli.Key("parent"), cli.Key("experiment"), cli.Key("out"),
-        cli.Key("eval_seeds", cli.integer(0, "a non-negative integer"), 100), cli.Key("tracking_uri"),
+        cli.Key("eval_seeds", cli.integer(0, "a non-negative integer", cli.MAX_SPAWNS), 100), cli.Key("tracking_uri"),
         cli.Key("mlflow", cli.boolean, True))
 FIGURES = ("best_fitness", "population", "network_size", "heldout")
 
@@ -130,13 +129,11 @@ def read_run(run_dir: Path) -> RunData:
     history = read_history(run_dir)
     if not history:
         raise ConfigError(f"{run_dir}: history.jsonl has no epochs yet")
-    summary_path = run_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
+    summary = inputs.read_summary(run_dir)
     heldout = None
-    files = sorted(run_dir.glob("heldout_*.json"), key=lambda p: int(p.stem.split("_")[-1])
-                   if p.stem.split("_")[-1].isdigit() else 0)
+    files = inputs.heldout_files(run_dir)
     if files:
-        heldout = json.loads(files[-1].read_text())
+        heldout = inputs.read_scores(files[-1])
     return RunData(run_dir=run_dir, name=run_name(cfg, overrides), pipeline=pipeline_name(cfg, overrides),
                    seed=int(cfg.seed), label=str(cfg.fitness.name), history=history, summary=summary,
                    heldout=heldout, thresholds=fitness_thresholds(str(cfg.fitness.name)))
@@ -571,9 +568,13 @@ def main(argv: list[str] | None = None) -> None:
             out = Path(dirs[0]) / "report"
         else:
             out = Path("outputs") / "reports" / time.strftime("%Y-%m-%d_%H-%M-%S")
+        inputs.check_out_dir("out", out)
         client = None
         if dirs:
-            runs = [read_run(d) for d in find_run_dirs(dirs)]
+            found = find_run_dirs(dirs)
+            for d in found:
+                inputs.check_run_dir(d)  # every file read below, before any is
+            runs = [read_run(d) for d in found]
             if use_mlflow:
                 client = link_runs(runs)
         else:

@@ -16,12 +16,13 @@ import os
 import sys
 from pathlib import Path
 
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-viewer"
 USAGE = f"usage: {PROG} genome=PATH [spawn=S] [agent=A] [trail=100] [out=PATH] [overrides ...]"
-KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0)), cli.Key("agent", cli.integer(0), 0),
-        cli.Key("trail", cli.integer(0), 100), cli.Key("out"))
+KEYS = (cli.Key("genome", required=True), cli.Key("spawn", cli.integer(0, maximum=cli.MAX_SEED)),
+        cli.Key("agent", cli.integer(0, maximum=cli.MAX_COUNT), 0), cli.Key("trail", cli.integer(0, maximum=cli.MAX_COUNT), 100),
+        cli.Key("out"))
 SPEEDS = (1, 2, 4, 8, 16, 32)  # ticks per frame
 
 
@@ -118,6 +119,7 @@ def main(argv: list[str] | None = None) -> None:
         figure = _window() if has_display() else None
         if figure is None:
             out = Path(own["out"]) if own["out"] else animate.default_out(genome_path, spawn, agent)
+            inputs.check_out_file("out", out)
             print(f"{PROG}: no display; rendering to {out} instead")
             animate.render(rec, out, agent=agent, trail=trail)
             return
