@@ -257,3 +257,29 @@ def test_a_checkpoint_temporary_left_by_a_kill_is_removed(finished, tmp_path):
     r = run_cli([f"resume={d}", "epochs=3"], cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert not stale.exists() and not list(d.glob(".*.tmp"))
+
+
+# -- a run killed while it finishes ----------------------------------------------------------
+def test_a_run_killed_during_its_final_logging_can_be_finished(tmp_path):
+    """The state a kill during the final MLflow logging leaves (summary written, the tracked run
+    RUNNING, the finishing mark there): a resume ends it, without another epoch, as FINISHED."""
+    from mlflow.tracking import MlflowClient
+
+    from swarmlab.run import rundir
+
+    d = tmp_path / "run"
+    r = run_cli([*TINY, "epochs=2", "+reporter=mlflow", f"hydra.run.dir={d}"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not (d / rundir.FINISHING).exists()
+    history = (d / "history.jsonl").read_text()
+    run_id = checkpoints.load(d / checkpoints.NAME)["reporters"]["mlflow"]["run_id"]
+    client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'outputs' / 'mlflow.db'}")
+    client.update_run(run_id, status="RUNNING")
+    (d / rundir.FINISHING).touch()
+    assert rundir.state(d) == "interrupted"
+    r = run_cli([f"resume={d}"], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert client.get_run(run_id).info.status == "FINISHED"
+    assert (d / "history.jsonl").read_text() == history  # no epoch re-run
+    assert json.loads((d / "summary.json").read_text())["epochs"] == 2
+    assert not (d / rundir.FINISHING).exists() and rundir.state(d) == "finished"

@@ -126,6 +126,7 @@ class Experiment:
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
         self.interrupts = Interrupts()
+        self.stop_reason: str | None = None  # why the loop ended (None while it runs)
 
     def config_dict(self) -> dict:
         return OmegaConf.to_container(self.cfg, resolve=True)
@@ -151,6 +152,7 @@ class Experiment:
             "wall_seconds": self.wall_seconds(),
             "reporters": self.reporters.state(),
             "config": self.config_dict(),
+            "stop_reason": self.stop_reason,  # set once the loop has ended: a resume only finishes
         }
 
     def restore(self, path: Path, state: dict | None = None) -> None:
@@ -166,6 +168,8 @@ class Experiment:
         if self.score_cache is not None:
             self.score_cache.restore(state.get("score_cache"))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
+        stop = state.get("stop_reason")
+        self.stop_reason = stop if isinstance(stop, str) else None
         reporters = state.get("reporters")
         if reporters is None and state.get("run_id"):  # a checkpoint from before reporters
             reporters = {"mlflow": {"run_id": state["run_id"]}}
@@ -183,8 +187,8 @@ class Experiment:
         status = "FAILED"
         try:
             self.reporters.start(self)
-            stop_reason = None
-            while self.epoch < self.settings.epochs:
+            stop_reason = self.stop_reason  # a run killed while finishing ends again, without another epoch
+            while stop_reason is None and self.epoch < self.settings.epochs:
                 with self.interrupts.compute():
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
@@ -217,9 +221,11 @@ class Experiment:
                 self.interrupts.check()
                 if stop_reason:
                     break
-            summary = self.summary(stop_reason or "epochs")
+            self.stop_reason = stop_reason or "epochs"
+            summary = self.summary(self.stop_reason)
             self.reporters.finish(self, summary)  # the last checkpoint, the test scores, ...
             summary["wall_seconds"] = round(self.wall_seconds(), 3)
+            (self.run_dir / rundir.FINISHING).touch()  # until the reporters have closed (tracking's last write)
             atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
             status = "FINISHED"
             return summary
@@ -236,6 +242,8 @@ class Experiment:
             try:
                 self.evaluator.close()
                 self.reporters.close(self, status)  # figures and animation of a finished run; the tracker last
+                if status == "FINISHED":
+                    (self.run_dir / rundir.FINISHING).unlink(missing_ok=True)
             finally:
                 self.interrupts.restore()
 

@@ -5,6 +5,10 @@ A directory is in one of four states, decided by its files:
 - **new**: nothing of a run yet (Hydra's `.hydra/` only): start;
 - **finished**: `summary.json` is there: refused in one line (pick a new directory);
   a finished run is never appended to;
+- **finishing**: `summary.json` and `.swarmlab.finishing` (the process was killed while its
+  reporters closed, e.g. during the final MLflow logging): treated as interrupted, so a
+  resume runs the end of the run again from the last checkpoint (no epoch is re-run) and the
+  tracked run ends FINISHED instead of staying RUNNING;
 - **interrupted**: `checkpoint.npz` and no `summary.json`: resumed from the checkpoint;
   history lines past the checkpoint (and a partial last line) are dropped and re-run, and
   the MLflow run continues from the step after the last one the store holds;
@@ -32,8 +36,9 @@ CHECKPOINT = checkpoints.NAME
 HISTORY = "history.jsonl"
 SUMMARY = "summary.json"
 LOCK = ".swarmlab.lock"
+FINISHING = ".swarmlab.finishing"  # from the summary's write until the reporters have closed
 # what a run directory holds that is not the run's output: Hydra's files, the lock, runs set aside
-NOT_OUTPUTS = (".hydra", LOCK, "abandoned", "swarmlab.log")
+NOT_OUTPUTS = (".hydra", LOCK, FINISHING, "abandoned", "swarmlab.log")
 # config keys that may change between the start of a run and its resume
 RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
                   "reporter", "evaluator"}
@@ -48,7 +53,7 @@ def checkpoint_path(resume: Any) -> Path:
 
 def state(run_dir: Path) -> str:
     run_dir = Path(run_dir)
-    if (run_dir / SUMMARY).exists():
+    if (run_dir / SUMMARY).exists() and not ((run_dir / FINISHING).exists() and checkpoints.exists(run_dir)):
         return "finished"
     if checkpoints.exists(run_dir):
         return "interrupted"
