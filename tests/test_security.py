@@ -283,3 +283,34 @@ def test_a_run_killed_during_its_final_logging_can_be_finished(tmp_path):
     assert (d / "history.jsonl").read_text() == history  # no epoch re-run
     assert json.loads((d / "summary.json").read_text())["epochs"] == 2
     assert not (d / rundir.FINISHING).exists() and rundir.state(d) == "finished"
+
+
+@pytest.mark.parametrize("popsize", [5, 8])
+def test_pycma_state_as_data_resumes_exactly(tmp_path, popsize):
+    """pycma's strategy written as data and read onto a new one samples what the original does
+    (popsize 5: pycma's selective mirrors, a lazily made attribute)."""
+    from swarmlab.components.optimizers.cmaes import es_state, import_cma, restore_es
+
+    cma = import_cma()
+
+    def make():
+        return cma.CMAEvolutionStrategy([0.5] * 6, 0.2, {"bounds": [0, 1], "popsize": popsize, "seed": 3,
+                                                         "verbose": -3, "maxiter": np.inf,
+                                                         "verb_filenameprefix": str(tmp_path / "outcmaes") + "/"})
+
+    def epoch(es):
+        xs = es.ask()
+        es.tell(xs, [float(np.sum((np.asarray(x) - 0.3) ** 2)) for x in xs])
+        es.logger.add()
+        return np.array(xs)
+
+    es = make()
+    for _ in range(4):
+        epoch(es)
+    saved = checkpoints.loads(checkpoints.dumps({"es": es_state(es), "np": np.random.get_state()}))
+    straight = [epoch(es) for _ in range(8)]
+    resumed = restore_es(make(), saved["es"])
+    np.random.set_state(saved["np"])
+    again = [epoch(resumed) for _ in range(8)]
+    assert all(np.array_equal(a, b) for a, b in zip(straight, again))
+    assert resumed.sigma == es.sigma and resumed.countevals == es.countevals

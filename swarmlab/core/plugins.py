@@ -54,9 +54,10 @@ def plugin_dirs() -> list[Path]:
 
 def _export(dirs: list[Path]) -> None:
     """Make the plugin directories importable here and in every child process."""
-    for d in dirs:
-        if str(d) not in sys.path:
-            sys.path.append(str(d))  # last: an installed module is never shadowed by a plugin's
+    for d in dirs:  # last, in discovery order (also when inherited through $PYTHONPATH): an installed
+        while str(d) in sys.path:  # module is never shadowed by a plugin's
+            sys.path.remove(str(d))
+        sys.path.append(str(d))
     for var in ("PYTHONPATH", ENV):
         parts = [p for p in os.environ.get(var, "").split(os.pathsep) if p]
         for d in dirs:
@@ -66,7 +67,7 @@ def _export(dirs: list[Path]) -> None:
             os.environ[var] = os.pathsep.join(parts)
 
 
-def _taken_by(name: str, item: Path) -> str | None:
+def _taken_by(name: str, item: Path, dirs: list[Path]) -> str | None:
     """Where an installed (or built-in) module of the plugin's name lives, when not in the plugin's folder."""
     import importlib.util
 
@@ -84,8 +85,10 @@ def _taken_by(name: str, item: Path) -> str | None:
         return None
     if origin is None or origin in ("built-in", "frozen"):
         return None if origin is None else f"a {origin} module"
-    here = item.resolve().parent
-    return None if Path(origin).resolve().is_relative_to(here) else origin
+    where = Path(origin).resolve()
+    if any(where.is_relative_to(d) for d in [item.resolve().parent, *dirs]):
+        return None  # a plugin folder's own (two folders with one name: the first one found is used)
+    return origin
 
 
 def _report_empty(name: str, source: str) -> None:
@@ -141,7 +144,7 @@ def load_plugins() -> list[str]:
             if item.suffix == ".py" or (item / "__init__.py").is_file():
                 name = item.stem
                 if name not in _LOADED:
-                    taken = _taken_by(name, item)
+                    taken = _taken_by(name, item, dirs)
                     if taken is not None:
                         raise ConfigError(f"{item}: a plugin may not be named like the installed module {name} "
                                           f"({taken}); rename the plugin")

@@ -187,7 +187,9 @@ class Experiment:
         status = "FAILED"
         try:
             self.reporters.start(self)
-            stop_reason = self.stop_reason  # a run killed while finishing ends again, without another epoch
+            # a run its optimiser stopped, killed while finishing, ends again without another epoch;
+            # the budgets (epochs, max_episodes) are the loop's own checks, and a resume may raise them
+            stop_reason = self.stop_reason if self.stop_reason not in ("epochs", "max_episodes") else None
             while stop_reason is None and self.epoch < self.settings.epochs:
                 with self.interrupts.compute():
                     t0 = time.perf_counter()

@@ -184,6 +184,10 @@ def es_state(es) -> dict:
             return {"id": n, "array": v}
         if type(v) is tuple:
             return {"tuple": [enc(x) for x in v]}
+        if type(v) is range:
+            return {"range": [v.start, v.stop, v.step]}
+        if type(v) in (set, frozenset):
+            return {"set": [enc(x) for x in v], "frozen": type(v) is frozenset}
         if type(v) in (list, dict) or _is_pycma(v):
             if _is_pycma(v) and _class_name(type(v)) in _KEPT_CLASSES:
                 return {"keep": _KEPT_CLASSES[_class_name(type(v))]}
@@ -235,6 +239,12 @@ def restore_es(fresh, tree: dict):
             return old
         if "ref" in v:
             return made[v["ref"]]
+        if "range" in v:
+            start, stop, step = (int(x) for x in v["range"])
+            return range(start, stop, step)
+        if "set" in v:
+            items = [dec(_MISSING, x) for x in v["set"]]
+            return frozenset(items) if v.get("frozen") else set(items)
         if "tuple" in v:
             items = v["tuple"]
             olds = list(old) if type(old) is tuple and len(old) == len(items) else [_MISSING] * len(items)
