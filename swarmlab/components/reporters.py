@@ -3,7 +3,7 @@
 
   history     history.jsonl, one line per epoch (durable before every checkpoint)
   progress    the progress bar (`progress=false` hides it) and the first-compile line
-  checkpoint  best_genome.json (+ the controller's extra files) and checkpoint.pkl every
+  checkpoint  best_genome.json (+ the controller's extra files) and checkpoint.npz every
               `checkpoint_every` epochs and at the end (`swarmlab.run.checkpoints`); last of all
   test        the run's best on the test spawns (`spawns.test`, once, at the end): test.json,
               summary.json's `best.test`, published as test/mean ... test/max

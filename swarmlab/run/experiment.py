@@ -12,7 +12,7 @@ mlflow, and plugins'). Outputs in the run directory (Hydra's output directory un
                        with a validation set validation/scored, validation/best, validation/best_so_far;
                        episodes, times
   best_genome.json     the run's best (`Best`) so far
-  checkpoint.pkl       the run's state, for resume (`swarmlab.run.checkpoints`)
+  checkpoint.npz       the run's state, for resume (`swarmlab.run.checkpoints`)
   test.json            the run's best on the test spawns (the `test` reporter)
   summary.json         written last, only when the run ends normally
 
@@ -180,6 +180,7 @@ class Experiment:
         self.started = time.perf_counter()
         self.elapsed_before = 0.0
         self.interrupts = Interrupts()
+        self.stop_reason: str | None = None  # why the loop ended (None while it runs)
 
     def config_dict(self) -> dict:
         return OmegaConf.to_container(self.cfg, resolve=True)
@@ -208,6 +209,7 @@ class Experiment:
             "wall_seconds": self.wall_seconds(),
             "reporters": self.reporters.state(),
             "config": self.config_dict(),
+            "stop_reason": self.stop_reason,  # set once the loop has ended: a resume only finishes
         }
 
     def restore(self, path: Path, state: dict | None = None) -> None:
@@ -226,6 +228,8 @@ class Experiment:
         if self.score_cache is not None:
             self.score_cache.restore(state.get("score_cache"))
         self.elapsed_before = float(state.get("wall_seconds", 0.0))
+        stop = state.get("stop_reason")
+        self.stop_reason = stop if isinstance(stop, str) else None
         reporters = state.get("reporters")
         if reporters is None and state.get("run_id"):  # a checkpoint from before reporters
             reporters = {"mlflow": {"run_id": state["run_id"]}}
@@ -259,8 +263,10 @@ class Experiment:
         status = "FAILED"
         try:
             self.reporters.start(self)
-            stop_reason = None
-            while self.epoch < self.settings.epochs:
+            # a run its optimiser stopped, killed while finishing, ends again without another epoch;
+            # the budgets (epochs, max_episodes) are the loop's own checks, and a resume may raise them
+            stop_reason = self.stop_reason if self.stop_reason not in ("epochs", "max_episodes") else None
+            while stop_reason is None and self.epoch < self.settings.epochs:
                 with self.interrupts.compute():
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
@@ -304,9 +310,11 @@ class Experiment:
                 self.interrupts.check()
                 if stop_reason:
                     break
-            summary = self.summary(stop_reason or "epochs")
+            self.stop_reason = stop_reason or "epochs"
+            summary = self.summary(self.stop_reason)
             self.reporters.finish(self, summary)  # the last checkpoint, the test scores, ...
             summary["wall_seconds"] = round(self.wall_seconds(), 3)
+            (self.run_dir / rundir.FINISHING).touch()  # until the reporters have closed (tracking's last write)
             atomic_write_json(self.run_dir / rundir.SUMMARY, summary)
             status = "FINISHED"
             return summary
@@ -323,6 +331,8 @@ class Experiment:
             try:
                 self.evaluator.close()
                 self.reporters.close(self, status)  # figures and animation of a finished run; the tracker last
+                if status == "FINISHED":
+                    (self.run_dir / rundir.FINISHING).unlink(missing_ok=True)
             finally:
                 self.interrupts.restore()
 
@@ -379,6 +389,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             rundir.check_same_config(state.get("config"), OmegaConf.to_container(cfg, resolve=True), ckpt)
         if s == "abandoned":
             rundir.set_aside(run_dir)
+        checkpoints.remove_stale_temporaries(run_dir)  # a write a kill cut short; no other writer holds the lock
         before = set(os.listdir(run_dir))
         try:
             exp = Experiment(cfg, run_dir)

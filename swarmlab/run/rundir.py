@@ -5,7 +5,11 @@ A directory is in one of four states, decided by its files:
 - **new**: nothing of a run yet (Hydra's `.hydra/` only): start;
 - **finished**: `summary.json` is there: refused in one line (pick a new directory);
   a finished run is never appended to;
-- **interrupted**: `checkpoint.pkl` and no `summary.json`: resumed from the checkpoint;
+- **finishing**: `summary.json` and `.swarmlab.finishing` (the process was killed while its
+  reporters closed, e.g. during the final MLflow logging): treated as interrupted, so a
+  resume runs the end of the run again from the last checkpoint (no epoch is re-run) and the
+  tracked run ends FINISHED instead of staying RUNNING;
+- **interrupted**: `checkpoint.npz` and no `summary.json`: resumed from the checkpoint;
   history lines past the checkpoint (and a partial last line) are dropped and re-run, and
   the MLflow run continues from the step after the last one the store holds;
 - **abandoned**: run outputs (history, best genome) but no checkpoint: the old outputs are
@@ -32,8 +36,9 @@ CHECKPOINT = checkpoints.NAME
 HISTORY = "history.jsonl"
 SUMMARY = "summary.json"
 LOCK = ".swarmlab.lock"
+FINISHING = ".swarmlab.finishing"  # from the summary's write until the reporters have closed
 # what a run directory holds that is not the run's output: Hydra's files, the lock, runs set aside
-NOT_OUTPUTS = (".hydra", LOCK, "abandoned", "swarmlab.log")
+NOT_OUTPUTS = (".hydra", LOCK, FINISHING, "abandoned", "swarmlab.log")
 # config keys that may change between the start of a run and its resume
 RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "checkpoint_every", "cache_scores", "hydra",
                   "reporter", "evaluator", "check_resources"}
@@ -41,14 +46,16 @@ RESUMABLE_KEYS = {"resume", "epochs", "max_episodes", "progress", "figures", "ch
 
 def checkpoint_path(resume: Any) -> Path:
     path = Path(str(resume))
+    if path.is_dir() and not (path / CHECKPOINT).exists() and (path / checkpoints.LEGACY).exists():
+        return path / checkpoints.LEGACY  # refused by name when read
     return path / CHECKPOINT if path.is_dir() else path
 
 
 def state(run_dir: Path) -> str:
     run_dir = Path(run_dir)
-    if (run_dir / SUMMARY).exists():
+    if (run_dir / SUMMARY).exists() and not ((run_dir / FINISHING).exists() and checkpoints.exists(run_dir)):
         return "finished"
-    if (run_dir / CHECKPOINT).exists():
+    if checkpoints.exists(run_dir):
         return "interrupted"
     if any((run_dir / name).exists() for name in (HISTORY, "best_genome.json")):  # written by every run
         return "abandoned"
@@ -62,7 +69,7 @@ def check_reusable(run_dir: Path, key: str = "hydra.run.dir") -> str:
         raise ConfigError(f"{key}: {run_dir} holds a finished run (summary.json); pick a new directory "
                           f"(or delete this one to run it again)")
     if s == "interrupted":
-        checkpoints.load(Path(run_dir) / CHECKPOINT)
+        checkpoints.load(checkpoint_path(run_dir))
     return s
 
 
@@ -117,6 +124,39 @@ def check_same_config(saved: dict | None, now: dict, path: Path) -> None:
         if a.get(k) != b.get(k):
             raise ConfigError(f"{k}: the checkpoint {path} was made with {k}={a.get(k, '(unset)')}, this command "
                               f"has {k}={b.get(k, '(unset)')}; resume with the run's own settings")
+
+
+def check_before_writing(cfg: Any, run_dir: Path) -> None:
+    """What the run would refuse in `run_dir` (the directory in use by another process, a
+    checkpoint made with other settings), checked before Hydra writes its `.hydra/` files
+    there, so a refusal leaves the directory as it was. `cfg` is the composed config (its
+    `hydra` node is left out of the comparison). The run checks both again under its lock."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        return
+    if (run_dir / LOCK).exists():  # a probe that creates no file: only an existing lock can be held
+        from filelock import FileLock, Timeout
+
+        probe = FileLock(str(run_dir / LOCK))
+        try:
+            probe.acquire(timeout=0)
+        except Timeout:
+            raise ConfigError(f"{run_dir}: the run directory is in use by another swarmlab process") from None
+        probe.release()
+    if state(run_dir) != "interrupted":
+        return
+    ckpt = checkpoint_path(run_dir)
+    saved = checkpoints.load(ckpt)
+    try:
+        from omegaconf import OmegaConf, open_dict
+
+        now = cfg.copy()
+        with open_dict(now):
+            now.pop("hydra", None)
+        now = OmegaConf.to_container(now, resolve=True)
+    except Exception:
+        return  # a value only the run can resolve: compared by the run itself
+    check_same_config(saved.get("config"), now, ckpt)
 
 
 class DirLock:

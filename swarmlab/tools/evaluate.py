@@ -27,7 +27,7 @@ from pathlib import Path
 
 from swarmlab.core.errors import ConfigError
 from swarmlab.core.paths import genome_path as genome_path_of
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-evaluate"
 USAGE = f"usage: {PROG} genome=PATH [spawns=test|validation|train|FIRST..LAST|[a,b,...]] [output=PATH] [overrides ...]"
@@ -188,7 +188,7 @@ def tracked_run(run_dir: Path):
     from swarmlab.run.tracking import MlflowConfig, resolve_uri
 
     run_dir = Path(run_dir)
-    checkpoint = run_dir / "checkpoint.pkl"
+    checkpoint = run_dir / checkpoints.NAME
     if not is_run_dir(run_dir) or not checkpoint.is_file():
         return None
     try:
@@ -242,9 +242,14 @@ def main(argv: list[str] | None = None) -> None:
     with cli.errors(PROG):
         own, overrides = parse(argv)
         genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name
+        if own["output"]:
+            inputs.check_out_file("output", Path(own["output"]))
+        if is_run_dir(genome_path.parent):
+            inputs.check_run_config(genome_path.parent)
         report = evaluate(genome_path, own["spawns"], overrides)
         seeds = report["seeds"]
         out = Path(own["output"] or default_output(genome_path, report["set"], seeds, overrides))
+        inputs.check_out_file("output", out)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(out, report)
     key = f"eval/{report['set']}/{genome_path.stem}"

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -47,7 +46,7 @@ import numpy as np
 
 from swarmlab.core.errors import ConfigError
 from swarmlab.run.heldout import TEST_FILE
-from swarmlab.tools import cli
+from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-report"
 USAGE = (f"usage: {PROG} DIR [DIR ...] | parent=RUN_ID | experiment=NAME "
@@ -157,10 +156,9 @@ def read_run(run_dir: Path) -> RunData:
     history = read_history(run_dir)
     if not history:
         raise ConfigError(f"{run_dir}: history.jsonl has no epochs yet")
-    summary_path = run_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
+    summary = inputs.read_summary(run_dir)
     test_path = run_dir / TEST_FILE
-    test = json.loads(test_path.read_text()) if test_path.is_file() else None
+    test = inputs.read_scores(test_path) if test_path.is_file() else None
     from omegaconf import OmegaConf
 
     from swarmlab.run.spawns import spawn_set
@@ -708,9 +706,13 @@ def main(argv: list[str] | None = None) -> None:
             out = Path(dirs[0]) / "report"
         else:
             out = Path("outputs") / "reports" / time.strftime("%Y-%m-%d_%H-%M-%S")
+        inputs.check_out_dir("out", out)
         client = None
         if dirs:
-            runs = [read_run(d) for d in find_run_dirs(dirs)]
+            found = find_run_dirs(dirs)
+            for d in found:
+                inputs.check_run_dir(d)  # every file read below, before any is
+            runs = [read_run(d) for d in found]
             if use_mlflow:
                 client = link_runs(runs)
         else:
