@@ -89,7 +89,7 @@ def cluster(tmp_path):
 
 
 def _first_fitness(run_root):
-    return json.loads(next(run_root.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["fitness"]
+    return json.loads(next(run_root.glob("outputs/runs/*/*/history.jsonl")).read_text().splitlines()[0])["train/fitness"]
 
 
 def test_a_plugin_component_on_workers_started_by_hand(tmp_path, cluster):
@@ -247,8 +247,8 @@ def test_a_big_seed_sweep_validates_every_job():
 
 @pytest.mark.parametrize("argv, job", [
     (["seed=0,1", "world.n_agents=10,0"], r"job 1 \(seed=0 world.n_agents=0 experiment=smoke\): world.n_agents"),
-    (["race_spawns=0,10", "spawns_per_epoch=0,1000"],
-     r"job 3 \(race_spawns=10 spawns_per_epoch=1000 experiment=smoke\): race_spawns"),
+    (["spawns.validate_top=1,2", "spawns.per_epoch=0,1001"],
+     r"job 1 \(spawns.validate_top=1 spawns.per_epoch=1001 experiment=smoke\): spawns.per_epoch"),
     # a group reads a top-level value: that job is composed and checked in full
     (["fitness.window=${epochs}", "epochs=30,100000"],
      r"job 1 \(fitness.window=\S+ epochs=100000 experiment=smoke\): fitness.window: expected at most"),

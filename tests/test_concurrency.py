@@ -26,7 +26,7 @@ def test_eight_plain_runs_at_once_on_a_fresh_store(tmp_path, trial):
     runs = client.search_runs(client.get_experiment_by_name("swarmlab").experiment_id)
     assert sorted(r.data.tags["seed"] for r in runs) == [str(s) for s in range(8)]
     assert all(r.info.status == "FINISHED" for r in runs), [r.info.status for r in runs]
-    assert all(len(client.get_metric_history(r.info.run_id, "best")) == 1 for r in runs)
+    assert all(len(client.get_metric_history(r.info.run_id, "train/best")) == 1 for r in runs)
     with sqlite3.connect(db) as con:  # whole, fully migrated, no half-done migration left behind
         assert con.execute("pragma integrity_check").fetchone()[0] == "ok"
         tables = {t for (t,) in con.execute("select name from sqlite_master where type='table'")}
