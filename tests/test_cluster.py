@@ -217,7 +217,7 @@ def test_slurm_job_script_carries_the_environment():
     dask_jobqueue = pytest.importorskip("dask_jobqueue")
     from swarmlab.components.evaluators import DaskConfig, jobqueue_kwargs
 
-    cfg = DaskConfig(cluster="slurm", threads_per_job=4, cache_dir="/shared/numba cache",
+    cfg = DaskConfig(cluster="slurm", threads_per_job=4, cache_dir="/cluster/numba cache",
                      jobqueue={"cores": 8, "memory": "16GB", "walltime": "01:00:00", "queue": "cpu"})
     cluster = dask_jobqueue.SLURMCluster(**jobqueue_kwargs(cfg))
     try:
@@ -225,7 +225,7 @@ def test_slurm_job_script_carries_the_environment():
     finally:
         cluster.close()
     assert "#SBATCH -p cpu" in script and "#SBATCH -t 01:00:00" in script
-    assert "export NUMBA_NUM_THREADS=8" in script and "export SWARMLAB_CACHE_DIR='/shared/numba cache'" in script
+    assert "export NUMBA_NUM_THREADS=8" in script and "export SWARMLAB_CACHE_DIR='/cluster/numba cache'" in script
     assert sys.executable in script
 
 
@@ -322,8 +322,8 @@ def test_check_resources_false_skips_the_check(tmp_path):
 
 # ----------------------------------------------------------------------------------------- tracking
 MOUNTS = """/dev/sda1 / ext4 rw 0 0
-server:/export/home /home nfs4 rw 0 0
-/dev/sdb1 /home/local ext4 rw 0 0
+server:/export/home /users nfs4 rw 0 0
+/dev/sdb1 /users/local ext4 rw 0 0
 """
 
 
@@ -332,8 +332,8 @@ def test_the_filesystem_of_a_store_is_found():
 
     from swarmlab.run.validate import NETWORK_FILESYSTEMS, filesystem_type
 
-    assert filesystem_type(Path("/home/me/outputs"), MOUNTS) == "nfs4" in NETWORK_FILESYSTEMS
-    assert filesystem_type(Path("/home/local/outputs"), MOUNTS) == "ext4"
+    assert filesystem_type(Path("/users/me/outputs"), MOUNTS) == "nfs4" in NETWORK_FILESYSTEMS
+    assert filesystem_type(Path("/users/local/outputs"), MOUNTS) == "ext4"
     assert filesystem_type(Path("/tmp/x"), MOUNTS) == "ext4"
     assert filesystem_type(Path("/homework"), MOUNTS) == "ext4"  # a prefix of the name is not a mount above it
 
