@@ -33,7 +33,7 @@ class Key:
         return text if self.type is None else self.type(text, self.name)
 
 
-MAX_SEED = 2**63 - 1  # spawn seeds are int64 in the compiled episode (world.spawn_seeds: [0, 2**63))
+MAX_SEED = 2**63 - 1  # spawn seeds are int64 in the compiled episode (spawns.*: [0, 2**63))
 MAX_SPAWNS = 100_000  # spawns one command scores (1000x the paper's held-out 100)
 MAX_COUNT = 10**7  # ticks, agents, trail lengths, frame steps
 
