@@ -10,6 +10,7 @@ defaults:
 
 epochs: 100
 descriptor:
+  window: ${fitness.window}  # the behaviour over the ticks the fitness reads
   measures: [average_speed, scatter, group_rotation]
 optimizer:
   bins: [10, 20, 20]
