@@ -100,6 +100,14 @@ class CMAMAEConfig(CMAMEConfig):
         check_finite("optimizer.threshold_min", self.threshold_min, "a finite fitness", None)
 
 
+def check_novelty(cfg) -> None:
+    """The novelty settings shared by the vector and the network novelty searches."""
+    check(not isinstance(cfg.k_neighbors, bool) and cfg.k_neighbors >= 1, "optimizer.k_neighbors",
+          "an integer >= 1", cfg.k_neighbors)
+    check_finite("optimizer.novelty_threshold", cfg.novelty_threshold, "a positive finite distance", 0,
+                 low_open=True)
+
+
 @dataclass
 class NoveltyConfig(MapElitesConfig):
     name: str = "novelty"
@@ -108,10 +116,7 @@ class NoveltyConfig(MapElitesConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(not isinstance(self.k_neighbors, bool) and self.k_neighbors >= 1, "optimizer.k_neighbors",
-              "an integer >= 1", self.k_neighbors)
-        check_finite("optimizer.novelty_threshold", self.novelty_threshold, "a positive finite distance", 0,
-                     low_open=True)
+        check_novelty(self)
 
 
 # ------------------------------------------------------------------------------ plain state
@@ -453,10 +458,7 @@ class NetworkNoveltyConfig(NetworkQDConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(not isinstance(self.k_neighbors, bool) and self.k_neighbors >= 1, "optimizer.k_neighbors",
-              "an integer >= 1", self.k_neighbors)
-        check_finite("optimizer.novelty_threshold", self.novelty_threshold, "a positive finite distance", 0,
-                     low_open=True)
+        check_novelty(self)
 
 
 def _eons_emitter_class():
