@@ -106,8 +106,20 @@ def test_improving_population_never_restarts():
     assert opt.restarts == 1
 
 
+@pytest.mark.parametrize("best,restarts", [(0.5, 2), (0.96, 0)])
+def test_a_population_that_creeps_restarts_after_restart_every(best, restarts):
+    """restart_every: a population still below restart_below that many epochs after its start
+    restarts even while it keeps improving (restart_patience never trips)."""
+    cfg = EONSConfig(population_size=10, num_best=1, restart_every=3, restart_below=0.95)
+    opt = EONS(cfg, seed=0, template=TEMPLATE)
+    for e in range(6):
+        pop = opt.ask()
+        opt.tell(pop, np.full(len(pop), best + 1e-3 * e))  # rising every epoch
+    assert opt.restarts == restarts and opt.epoch_stats()["restarts"] == restarts
+
+
 def test_restart_state_round_trip():
-    cfg = EONSConfig(population_size=12, num_best=1, restart_patience=2, restart_min_delta=1e-3)
+    cfg = EONSConfig(population_size=12, num_best=1, restart_patience=2, restart_min_delta=1e-3, restart_every=3)
     ref = EONS(cfg, seed=4, template=TEMPLATE)
     for _ in range(3):
         pop = ref.ask()

@@ -11,6 +11,7 @@ import swarmlab.components.evaluators  # noqa: F401
 import swarmlab.components.fitness  # noqa: F401
 import swarmlab.components.optimizers.cmaes  # noqa: F401
 import swarmlab.components.optimizers.eons  # noqa: F401
+import swarmlab.components.optimizers.eons_cma  # noqa: F401
 import swarmlab.components.optimizers.qd  # noqa: F401
 import swarmlab.components.reporters  # noqa: F401
 import swarmlab.components.sensors  # noqa: F401

@@ -298,10 +298,18 @@ class Optimizer(Component):
 
     An optimiser with `uses_descriptors = True` (quality diversity) is told the behaviour
     descriptors too: `tell(genomes, fitness, descriptors)`, descriptors [C, D] (the descriptor
-    group's `reduce`, averaged over the epoch's training spawns)."""
+    group's `reduce`, averaged over the epoch's training spawns).
+
+    An optimiser may ask for more training spawns than the run's `spawns.*` give: after each
+    `ask()` the loop reads `extra_spawns`, draws that many more spawns for the epoch from
+    `spawns.train_pool` (as `spawns.per_epoch` does) and scores every candidate on them too;
+    `max_extra_spawns`, the most it will ask for, lets the run check the pool before any
+    compute. Both 0 by default (e.g. EONS-then-CMA-ES refines on more spawns than it explores on)."""
 
     genome_kind: ClassVar[str]
     uses_descriptors: ClassVar[bool] = False
+    extra_spawns: int = 0
+    max_extra_spawns: int = 0
     required = ("genome_kind", "ask", "tell", "stop", "best", "state", "restore")
 
     def ask(self) -> list:

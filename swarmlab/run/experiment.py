@@ -167,6 +167,10 @@ class Experiment:
             self.configs["optimizer"], controller=self.episode.controller, seed=self.settings.seed,
             output_dir=self.run_dir, template=self.episode.controller, descriptor=self.episode.descriptor,
         )
+        extra = int(getattr(self.optimizer, "max_extra_spawns", 0) or 0)
+        if extra:
+            self.spawns.check_pool(extra, f"optimizer.name={self.configs['optimizer'].name} draws up to {extra} "
+                                          f"more training spawns an epoch from it")
         # last: the MLflow reporter opens its store in a thread, which must not import alongside
         # the optimiser's guarded import (swarmlab.components.optimizers.cmaes.import_cma)
         self.reporters = ReporterSet(self.configs.get("reporter") or {})
@@ -270,15 +274,16 @@ class Experiment:
                 with self.interrupts.compute():
                     t0 = time.perf_counter()
                     genomes = self.optimizer.ask()
+                    more = int(getattr(self.optimizer, "extra_spawns", 0) or 0)  # more training spawns, this epoch
                     budget = self.settings.max_episodes
-                    if budget and self.episodes + max_epoch_episodes(self.spawns, len(genomes)) > budget:
+                    if budget and self.episodes + max_epoch_episodes(self.spawns, len(genomes), more) > budget:
                         stop_reason = "max_episodes"
                         break
                     t1 = time.perf_counter()
                     if self.score_cache is not None:
                         self.score_cache.next_epoch()
                     scored = score_epoch(self.evaluator, self.episode, genomes, self.spawns, self.epoch,
-                                         self.settings.seed, self.score_cache)
+                                         self.settings.seed, self.score_cache, more)
                     t2 = time.perf_counter()
                     if getattr(self.optimizer, "uses_descriptors", False):  # quality diversity
                         self.optimizer.tell(genomes, scored.fitness, scored.descriptors)

@@ -76,6 +76,15 @@ def spawn_set(value: Any, key: str) -> list[int]:
     return seeds
 
 
+def _refuse_overlaps(sets: dict[str, list[int]], pairs: list[tuple[str, str]], why: str = "") -> None:
+    for a, b in pairs:
+        shared = sorted(set(sets[a]) & set(sets[b]))
+        if shared:
+            more = f" and {len(shared) - 1} more" if len(shared) > 1 else ""
+            raise ConfigError(f"spawns.{a} and spawns.{b} overlap (both hold spawn {shared[0]}{more}){why}; "
+                              f"a spawn belongs to one set")
+
+
 def _brief(seeds: list[int]) -> str:
     if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1)):
         return f"{seeds[0]}..{seeds[-1]}"
@@ -112,13 +121,18 @@ class SpawnsConfig:
         pairs = [("train", "validation"), ("train", "test"), ("validation", "test")]
         if self.per_epoch:
             pairs += [("train_pool", "validation"), ("train_pool", "test")]
-        for a, b in pairs:
-            shared = sorted(set(sets[a]) & set(sets[b]))
-            if shared:
-                more = f" and {len(shared) - 1} more" if len(shared) > 1 else ""
-                raise ConfigError(f"spawns.{a} and spawns.{b} overlap (both hold spawn {shared[0]}{more}); "
-                                  f"a spawn belongs to one set")
+        _refuse_overlaps(sets, pairs)
         self._sets = sets
+
+    def check_pool(self, extra: int, why: str) -> None:
+        """An optimiser that draws `extra` more training spawns per epoch from the pool
+        (`Optimizer.max_extra_spawns`) needs the pool apart from the validation and test sets."""
+        sets = {n: self.seeds(n) for n in SETS}
+        _refuse_overlaps(sets, [("train_pool", "validation"), ("train_pool", "test")], f" ({why})")
+        free = len(set(sets["train_pool"]) - set(sets["train"]))
+        check(self.per_epoch + extra <= free, "spawns.train_pool",
+              f"at least spawns.per_epoch + {extra} = {self.per_epoch + extra} spawns outside spawns.train ({why})",
+              f"{free} spawns")
 
     def seeds(self, name: str) -> list[int]:
         """The spawn seeds of one set (`train`, `train_pool`, `validation`, `test`)."""
@@ -139,17 +153,19 @@ def _draw(pool: list[int], exclude: list[int], k: int, salt: int, seed: int, epo
     return [pool[i] for i in sorted(rng.choice(len(pool), size=k, replace=False))]
 
 
-def epoch_spawns(spawns: SpawnsConfig, epoch: int, seed: int) -> list[int]:
-    """The training spawns of this epoch: `spawns.train` plus the epoch's draw from the pool."""
+def epoch_spawns(spawns: SpawnsConfig, epoch: int, seed: int, extra: int = 0) -> list[int]:
+    """The training spawns of this epoch: `spawns.train` plus the epoch's draw from the pool of
+    `spawns.per_epoch` spawns and the `extra` ones the optimiser asks for (`Optimizer.extra_spawns`)."""
     train = spawns.seeds("train")
-    if spawns.per_epoch <= 0:
+    k = spawns.per_epoch + int(extra)
+    if k <= 0:
         return train
-    return train + _draw(spawns.seeds("train_pool"), train, spawns.per_epoch, _EPOCH_SALT, seed, epoch)
+    return train + _draw(spawns.seeds("train_pool"), train, k, _EPOCH_SALT, seed, epoch)
 
 
-def max_epoch_episodes(spawns: SpawnsConfig, n_candidates: int) -> int:
+def max_epoch_episodes(spawns: SpawnsConfig, n_candidates: int, extra: int = 0) -> int:
     """The most episodes one epoch of n candidates can cost, validation included."""
-    train = len(spawns.seeds("train")) + spawns.per_epoch
+    train = len(spawns.seeds("train")) + spawns.per_epoch + int(extra)
     return n_candidates * train + min(spawns.validate_top, n_candidates) * len(spawns.seeds("validation"))
 
 
@@ -225,9 +241,10 @@ class EpochScores(NamedTuple):
 
 
 def score_epoch(evaluator, episode, genomes, spawns: SpawnsConfig, epoch: int, seed: int,
-                cache: ScoreCache | None = None) -> EpochScores:
-    """Score one epoch's candidates on the training spawns, then the best of them on the validation set."""
-    train = epoch_spawns(spawns, epoch, seed)
+                cache: ScoreCache | None = None, extra: int = 0) -> EpochScores:
+    """Score one epoch's candidates on the training spawns (with `extra` more drawn from the
+    pool), then the best of them on the validation set."""
+    train = epoch_spawns(spawns, epoch, seed, extra)
     result = _evaluate(cache, evaluator, episode, genomes, train)
     fitness = np.asarray(result.fitness, dtype=float).copy()
     episodes = len(genomes) * len(train)

@@ -113,6 +113,10 @@ class EONSConfig:
     #   random networks (0: never restart). The best network seen so far is kept either way.
     restart_patience: int = 0
     restart_min_delta: float = 0.0
+    # restart a population that has not reached restart_below within this many epochs of its start
+    #   (0: no limit): a slowly creeping population never trips restart_patience, and most
+    #   populations that mill at all do so within 10-35 epochs (docs/beyond-the-paper.md)
+    restart_every: int = 0
     # only a population whose best score is below restart_below restarts: one that already mills
     #   is refined instead (inf: any population restarts)
     restart_below: float = math.inf
@@ -137,7 +141,7 @@ class EONSConfig:
         check(whole(self.population_size) and self.population_size >= 1, "optimizer.population_size",
               "an integer >= 1", self.population_size)
         for f in ("starting_nodes", "starting_edges", "num_mutations", "edge_redraws", "num_best",
-                  "restart_patience", "restart_keep"):
+                  "restart_patience", "restart_keep", "restart_every"):
             v = getattr(self, f)
             check(whole(v) and v >= 0, f"optimizer.{f}", "an integer >= 0", v)
         check(self.merge_rate == 0, "optimizer.merge_rate", "0 (network merging is not implemented)", self.merge_rate)
@@ -640,6 +644,7 @@ class EONS(Optimizer):
         self._epoch_best: tuple[Network, float, float] | None = None
         self._epoch_sizes: dict[str, float] = {}
         self._run_best, self._stall, self.restarts = -math.inf, 0, 0  # restart bookkeeping
+        self._age = 0  # epochs since the population started (restart_every)
 
     def ask(self) -> list[Network]:
         return list(self.population)
@@ -658,6 +663,7 @@ class EONS(Optimizer):
         if self._best is None or score[i] > self._best[2]:
             self._best = (clone(networks[i]), float(fitness[i]), float(score[i]))
         self.epoch += 1
+        self._age += 1
         if cfg.restart_patience:
             if score[i] > self._run_best + cfg.restart_min_delta:
                 self._run_best, self._stall = float(score[i]), 0
@@ -666,13 +672,16 @@ class EONS(Optimizer):
             if self._stall >= cfg.restart_patience and score[i] < cfg.restart_below:
                 self.population = self._restart(networks, score)
                 return
+        if cfg.restart_every and self._age >= cfg.restart_every and score[i] < cfg.restart_below:
+            self.population = self._restart(networks, score)
+            return
         self.population = next_population(networks, score, self.rng, cfg, self.template, self.params)
 
     def _restart(self, networks: list[Network], score: np.ndarray) -> list[Network]:
         """restart_keep best networks, then random networks; the stagnation count starts again."""
         cfg = self.cfg
         keep = [clone(networks[j]) for j in ranking(score)[: min(cfg.restart_keep, len(networks))]]
-        self._run_best, self._stall = -math.inf, 0
+        self._run_best, self._stall, self._age = -math.inf, 0, 0
         self.restarts += 1
         return keep + [random_network(self.template, self.rng, cfg, self.params)
                        for _ in range(cfg.population_size - len(keep))]
@@ -696,7 +705,7 @@ class EONS(Optimizer):
         if self._best is not None:
             out.update(_network_stats("best_so_far", *self._best))
         out.update(self._epoch_sizes)  # of the population just told
-        if self.cfg.restart_patience:
+        if self.cfg.restart_patience or self.cfg.restart_every:
             out["restarts"] = self.restarts
         return out
 
@@ -715,7 +724,7 @@ class EONS(Optimizer):
             "best": entry_state(self._best),
             "epoch_best": entry_state(self._epoch_best),
             "epoch_sizes": dict(self._epoch_sizes),
-            "restart": [self._run_best, self._stall, self.restarts],
+            "restart": [self._run_best, self._stall, self.restarts, self._age],
         }
 
     def restore(self, state: dict) -> None:
@@ -733,8 +742,9 @@ class EONS(Optimizer):
         self._epoch_best = entry(state["epoch_best"])
         self._epoch_sizes = dict(state.get("epoch_sizes", {}))
         self.epoch = int(state["epoch"])
-        run_best, stall, restarts = state.get("restart", (-math.inf, 0, 0))
+        run_best, stall, restarts, *age = state.get("restart", (-math.inf, 0, 0))
         self._run_best, self._stall, self.restarts = float(run_best), int(stall), int(restarts)
+        self._age = int(age[0]) if age else 0
 
 
 def network_state(net: Network) -> dict:
