@@ -194,6 +194,9 @@ def _register_search_path() -> None:
     Plugins.instance().register(SwarmlabSearchPath)  # idempotent
     # the default sweeper (conf/hydra/sweeper/validated.yaml), named here rather than left to
     # Hydra's scan of the hydra_plugins namespace, which an editable install can hide
+    from hydra_plugins.swarmlab_launcher import LocalLauncher, SlurmLauncher
     from hydra_plugins.swarmlab_sweeper import ValidatedBasicSweeper
 
     Plugins.instance().register(ValidatedBasicSweeper)
+    Plugins.instance().register(SlurmLauncher)  # hydra/launcher=slurm, slurm_local (conf/hydra/launcher/)
+    Plugins.instance().register(LocalLauncher)
