@@ -159,6 +159,54 @@ def test_cluster_that_lost_all_workers_is_one_line(cluster):
         dask.close()
 
 
+def test_all_workers_lost_through_the_command_line_is_one_line_and_resumable(tmp_path, cluster):
+    """`python -m swarmlab` against `dask scheduler` / `dask worker` processes; every worker killed
+    mid-run: exit 2, one line naming the checkpoint's epoch and the command that resumes; that
+    command, with a worker back, continues from that epoch."""
+    run = tmp_path / "run"
+    run.mkdir()
+    args = [*SMOKE, "evaluator=dask", f"evaluator.address={cluster.address}", "evaluator.timeout=3",
+            "epochs=100000", "checkpoint_every=2", "optimizer.popsize=6"]
+    proc = subprocess.Popen([sys.executable, "-m", "swarmlab", *args], cwd=run, env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        for _ in range(3000):  # until a few epochs (and so a checkpoint) are done
+            history = list(run.glob("outputs/runs/*/*/history.jsonl"))
+            if history and len(history[0].read_text().splitlines()) >= 5 or proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.stderr.read()[-2000:]
+        for w in cluster.workers:
+            cluster.kill(w)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 1, err[-3000:]
+    line = lines[0]
+    assert "lost all its workers and none came back within evaluator.timeout = 3 s" in line
+    import re
+
+    m = re.search(r"the run stopped at epoch (\d+) and can be resumed from its checkpoint at epoch (\d+) with: (.+)$", line)
+    assert m, line
+    stopped, held = int(m.group(1)), int(m.group(2))
+    assert held >= 2 and held % 2 == 0 and stopped in (held, held + 1)
+    run_dir = history[0].parent
+    from swarmlab.run import checkpoints
+
+    assert int(checkpoints.load(run_dir / "checkpoint.npz")["epoch"]) == held
+    command = m.group(3).split()
+    assert command[:3] == ["python", "-m", "swarmlab"] and f"hydra.run.dir={run_dir.absolute()}" in command
+    cluster.workers.append(cluster.add_worker(1))  # a worker is back: resume for two more epochs
+    r = run_cli([*[a for a in command[3:] if not a.startswith("epochs=")], f"epochs={held + 2}"], cwd=run,
+                timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    epochs = [json.loads(x)["epoch"] for x in (run_dir / "history.jsonl").read_text().splitlines()]
+    assert epochs == list(range(1, held + 3))  # epochs past the checkpoint run again, none twice
+    assert json.loads((run_dir / "summary.json").read_text())["epochs"] == held + 2
+
+
 def test_one_worker_killed_mid_epoch_is_survived(tmp_path):
     c = Cluster(tmp_path / "cluster", workers=(1, 1))
     try:

@@ -327,6 +327,9 @@ class Experiment:
             raise ConfigError(f"{where}: cannot write ({exc.strerror or exc}); the run stopped at epoch {self.epoch}, "
                               f"its checkpoint holds epoch {self.checkpoint_epoch}; free space, then resume with: "
                               f"{rundir.resume_command(self.run_dir)}") from None
+        except ConfigError as exc:  # the loop's environment failed (a cluster lost all its workers, ...)
+            status = "FAILED"
+            raise ConfigError(f"{exc}; {self.stopped_at()}") from None
         finally:
             try:
                 self.evaluator.close()
@@ -335,6 +338,15 @@ class Experiment:
                     (self.run_dir / rundir.FINISHING).unlink(missing_ok=True)
             finally:
                 self.interrupts.restore()
+
+    def stopped_at(self) -> str:
+        """Where a run that stopped on an error stands: the epoch its checkpoint holds, and the
+        command that resumes it from there (the same directory, its own overrides)."""
+        command = rundir.resume_command(self.run_dir)
+        if not self.checkpoint_path.exists():
+            return f"the run stopped at epoch {self.epoch} before its first checkpoint; start it again with: {command}"
+        return (f"the run stopped at epoch {self.epoch} and can be resumed from its checkpoint at epoch "
+                f"{self.checkpoint_epoch} with: {command}")
 
     def summary(self, stop_reason: str) -> dict:
         """summary.json: the run's best with the score of each set (the test score is the `test`
