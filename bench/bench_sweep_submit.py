@@ -1,12 +1,16 @@
 """Time from `python -m swarmlab -m ...` to the first job handed to SLURM, for a big sweep.
 
-    python bench/bench_sweep_submit.py [--jobs 10000] [--what slurm|local|validate] [--checkout DIR]
+    python bench/bench_sweep_submit.py [--jobs 10000 ...] [--what slurm|local|validate] [--launcher swarmlab|submitit|both]
+                                       [--checkout DIR]
 
 A fake `sbatch` (and `srun`) on PATH records when it is first called (and answers as sbatch does), so no
 cluster is needed: what is timed is swarmlab's own work before submitting (parsing,
 expanding, validating every job) plus Hydra's and submitit's. The sweep is `seed=range(0, JOBS)`
 over `experiment=smoke` with `hydra/launcher=slurm`; the process is stopped at the first
-submission. `--checkout DIR` runs another checkout's swarmlab (e.g. the previous version, from
+submission. `--launcher` picks the engine behind `hydra/launcher=slurm`: swarmlab's
+(hydra_plugins/swarmlab_launcher: each job carries its overrides) or hydra-submitit-launcher's
+(each job carries the pickled launcher and Hydra's state), with the same settings and the same
+fake sbatch; `both` times one after the other. `--checkout DIR` runs another checkout's swarmlab (e.g. the previous version, from
 `git worktree add` or `git archive`) for a before / after figure on the same machine.
 """
 from __future__ import annotations
@@ -21,6 +25,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+LAUNCHERS = {"swarmlab": [],  # conf/hydra/launcher/slurm.yaml's own target
+             "submitit": ["hydra.launcher._target_=hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"]}
 
 FAKE_SBATCH = """#!/bin/sh
 # stands in for SLURM's sbatch: note the first call, answer like sbatch
@@ -100,7 +106,9 @@ def validation_only(checkout: Path, jobs: int, extra: list[str]) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--jobs", type=int, default=10000)
+    ap.add_argument("--jobs", type=int, nargs="+", default=[10000])
+    ap.add_argument("--launcher", choices=("swarmlab", "submitit", "both"), default="swarmlab",
+                    help="--what slurm: the engine behind hydra/launcher=slurm")
     ap.add_argument("--checkout", type=Path, default=ROOT)
     ap.add_argument("--limit", type=float, default=600.0, help="give up after this many seconds")
     ap.add_argument("--extra", nargs="*", default=[], help="more overrides for every job")
@@ -109,18 +117,23 @@ def main() -> None:
                          "(the basic launcher); validate: swarmlab's validation of every job alone")
     args = ap.parse_args()
     checkout = args.checkout.resolve()
-    if args.what == "validate":
-        t = validation_only(checkout, args.jobs, args.extra)
-        label = "validated"
-    elif args.what == "local":
-        t = first_job(checkout, args.jobs, args.extra, args.limit)
-        label = "first job started"
-    else:
-        t = first_submission(checkout, args.jobs, args.extra, args.limit)
-        label = "first submission"
-    if t is not None:
-        print(f"{args.jobs} jobs ({checkout}, --what {args.what}): {label} after {t:.1f} s "
-              f"({t / args.jobs * 1e3:.2f} ms a job)")
+    launchers = ("swarmlab", "submitit") if args.launcher == "both" else (args.launcher,)
+    for jobs in args.jobs:
+        for launcher in launchers if args.what == "slurm" else ("",):
+            if args.what == "validate":
+                t = validation_only(checkout, jobs, args.extra)
+                label = "validated"
+            elif args.what == "local":
+                t = first_job(checkout, jobs, args.extra, args.limit)
+                label = "first job started"
+            else:
+                t = first_submission(checkout, jobs, [*LAUNCHERS[launcher], *args.extra], args.limit)
+                label = f"{launcher} launcher: first submission"
+            if t is not None:
+                print(f"{jobs} jobs ({checkout}, --what {args.what}): {label} after {t:.1f} s "
+                      f"({t / jobs * 1e3:.2f} ms a job)", flush=True)
+            else:
+                print(f"{jobs} jobs ({checkout}, --what {args.what}): {label}: none within {args.limit:g} s", flush=True)
 
 
 if __name__ == "__main__":
