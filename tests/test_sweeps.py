@@ -63,17 +63,45 @@ def test_sweep_syntax_without_multirun_is_one_line(tmp_path):
     assert r.returncode == 2 and "needs -m" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-def test_submitit_sweep_from_a_checkout_with_plugins(tmp_path):
+@pytest.fixture(scope="module")
+def submitit_results(tmp_path_factory):
+    """The same plugin sweep through hydra-submitit-launcher and through swarmlab's launcher
+    (hydra/launcher=slurm's jobs, run by submitit's local executor)."""
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
-    (tmp_path / "plugins").mkdir()
-    shutil.copy(ROOT / "plugins" / "aggregation.py", tmp_path / "plugins" / "aggregation.py")
-    r = run_cli(["-m", "seed=0,1", "fitness=aggregation", "hydra/launcher=submitit_local",
-                 "hydra.launcher.timeout_min=5", "optimizer.popsize=4", *TINY], cwd=tmp_path, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
+    out = {}
+    for launcher in ("submitit_local", "slurm_local"):
+        tmp_path = tmp_path_factory.mktemp(launcher)
+        (tmp_path / "plugins").mkdir()
+        shutil.copy(ROOT / "plugins" / "aggregation.py", tmp_path / "plugins" / "aggregation.py")
+        r = run_cli(["-m", "seed=0,1", "fitness=aggregation", f"hydra/launcher={launcher}",
+                     "hydra.launcher.timeout_min=5", "optimizer.popsize=4", *TINY], cwd=tmp_path, timeout=600)
+        assert r.returncode == 0, r.stderr[-3000:]
+        out[launcher] = (tmp_path, r)
+    return out
+
+
+@pytest.mark.parametrize("launcher", ["submitit_local", "slurm_local"])
+def test_submitit_sweep_from_a_checkout_with_plugins(submitit_results, launcher):
+    tmp_path, r = submitit_results[launcher]
     s = summaries(tmp_path)
     assert sorted(x["seed"] for x in s) == [0, 1] and {x["components"]["fitness"] for x in s} == {"aggregation"}
     runs, parents, children = store(tmp_path)
     assert len(parents) == 1 and len(children) == 2 and all(x.info.status == "FINISHED" for x in runs)
+    assert "sweep of 2 runs" in r.stdout  # the sweep's summary table, from the jobs' returns and directories
+
+
+def test_the_slurm_launcher_gives_what_hydra_submitit_gives(submitit_results):
+    """Each job composed on its node from its overrides: the same runs, scores, MLflow children."""
+    def results(launcher):
+        tmp_path, _ = submitit_results[launcher]
+        by_seed = {x["seed"]: (x["best"], x["best_genome"], x["epochs"], x["components"]) for x in summaries(tmp_path)}
+        _, _, children = store(tmp_path)
+        logged = sorted((c.data.params.get("seed"), c.data.metrics.get("best/train"), c.data.tags.get("mlflow.runName"))
+                        for c in children)
+        jobs = sorted(p.parent.parent.name for p in tmp_path.glob("outputs/sweeps/*/*/*/.hydra/overrides.yaml"))
+        return by_seed, logged, jobs
+
+    assert results("slurm_local") == results("submitit_local")
 
 
 def test_optuna_sweep_six_trials(tmp_path):
