@@ -153,7 +153,8 @@ def test_cluster_that_lost_all_workers_is_one_line(cluster):
             if not cluster.n_workers():
                 break
             time.sleep(0.1)
-        with pytest.raises(ConfigError, match="lost all its workers and none came back within evaluator.timeout = 3 s"):
+        with pytest.raises(ConfigError, match="lost all its workers and none came back within evaluator.timeout = 3 s; "
+                                              "1 of 1 chunks unfinished"):  # no worker left: one chunk
             dask.evaluate(ep, genomes)
     finally:
         dask.close()
@@ -182,12 +183,14 @@ def test_all_workers_lost_through_the_command_line_is_one_line_and_resumable(tmp
     finally:
         if proc.poll() is None:
             proc.kill()
+    import re
+
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert proc.returncode == 2 and len(lines) == 1, err[-3000:]
     line = lines[0]
     assert "lost all its workers and none came back within evaluator.timeout = 3 s" in line
-    import re
-
+    n = re.search(r"; (\d+) of (\d+) chunks unfinished", line)
+    assert n and 1 <= int(n.group(1)) <= int(n.group(2)), line
     m = re.search(r"the run stopped at epoch (\d+) and can be resumed from its checkpoint at epoch (\d+) with: (.+)$", line)
     assert m, line
     stopped, held = int(m.group(1)), int(m.group(2))

@@ -332,10 +332,11 @@ class DaskEvaluator(Evaluator):
             now = time.monotonic()
             alone_since = alone_since or now
             if now - alone_since > self.cfg.timeout:
+                unfinished = sum(not f.done() for f in futures)  # counted before cancelling marks them done
                 self.client.cancel(futures)
                 raise ClusterError(f"evaluator.address: the dask cluster ({self._where()}) lost all its workers "
                                    f"and none came back within evaluator.timeout = {self.cfg.timeout:g} s; "
-                                   f"{sum(not f.done() for f in futures)} of {len(futures)} chunks unfinished")
+                                   f"{unfinished} of {len(futures)} chunks unfinished")
         try:
             return _concat(self.client.gather(futures))
         except ConfigError:
