@@ -159,10 +159,67 @@ def test_a_job_requeued_on_its_time_limit_resumes_and_ends_as_an_uninterrupted_r
     logs = "".join(p.read_text() for p in sorted(sweep.glob(".submitit/*/*_log.*")))
     assert "this job is timed-out" in logs and "Requeued job" in logs and "(0 remaining timeouts)" in logs, logs[-3000:]
     run_dir = history[0].parent
-    epochs = [json.loads(x)["epoch"] for x in (run_dir / "history.jsonl").read_text().splitlines()]
-    assert epochs == list(range(1, 41))  # every epoch once
-    assert (run_dir / "history.jsonl").read_text().splitlines()[:2] == before  # resumed, not run again (wall times)
     job = json.loads((run_dir / "summary.json").read_text())
     plain = _plain_run(tmp_path, args)
-    assert job["epochs"] == plain["epochs"] == 40
+    epochs = [json.loads(x)["epoch"] for x in (run_dir / "history.jsonl").read_text().splitlines()]
+    assert epochs == list(range(1, plain["epochs"] + 1))  # every epoch once
+    assert (run_dir / "history.jsonl").read_text().splitlines()[:2] == before  # resumed, not run again (wall times)
+    assert (job["epochs"], job["stop_reason"]) == (plain["epochs"], plain["stop_reason"])
     assert job["best"] == plain["best"] and job["best_genome"] == plain["best_genome"]
+
+
+@pytest.mark.slow
+def test_a_slurm_job_requeued_by_scontrol_resumes_from_its_checkpoint(tmp_path):
+    """The SLURM side of requeue: the job (run with SLURM's environment) gets USR2 after a few
+    epochs, submitit calls `scontrol requeue` (a fake one that records it) and exits; run again,
+    as SLURM runs a requeued job, it resumes from its checkpoint to the plain run's result."""
+    bin_dir = _fake_slurm(tmp_path)
+    (bin_dir / "scontrol").write_text(f'#!/bin/sh\necho "$@" >> "{tmp_path}/scontrol-calls"\n')
+    (bin_dir / "scontrol").chmod(0o755)
+    env = dict(os.environ, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    sweep = tmp_path / "sweep"
+    args = [*SMOKE, "epochs=40", "checkpoint_every=1", "optimizer.popsize=6", "seed=5"]
+    proc = subprocess.Popen([sys.executable, "-m", "swarmlab", "-m", "hydra/launcher=slurm", "hydra.launcher.timeout_min=10",
+                             "hydra.launcher.max_num_timeout=1", f"hydra.sweep.dir={sweep}", *args], cwd=tmp_path,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    pickle = sweep / ".submitit" / "4242" / "4242_submitted.pkl"
+    try:
+        for _ in range(3000):
+            if pickle.exists() or proc.poll() is not None:
+                break
+            time.sleep(0.1)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        out = proc.communicate()[0].decode(errors="replace")
+    assert pickle.exists(), out[-3000:]
+    node = dict(env, SUBMITIT_EXECUTOR="slurm", SLURM_JOB_ID="4242", SLURM_NTASKS="1", SLURM_PROCID="0",
+                SLURM_LOCALID="0", SLURM_NODEID="0", SLURM_JOB_NUM_NODES="1", SLURM_JOB_NODELIST="node1")
+    command = [sys.executable, "-u", "-m", "submitit.core._submit", str(sweep / ".submitit" / "%j")]
+    task = subprocess.Popen(command, cwd=tmp_path, env=node, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        for _ in range(6000):
+            history = list(sweep.glob("0_*/history.jsonl"))
+            if history and len(history[0].read_text().splitlines()) >= 3 or task.poll() is not None:
+                break
+            time.sleep(0.05)
+        before = history[0].read_text().splitlines()[:2] if history else []
+        assert task.poll() is None, task.communicate()[0].decode(errors="replace")[-3000:]
+        task.send_signal(signal.SIGUSR2)  # SLURM's warning before the time limit (--signal=USR2@...)
+        first = task.communicate(timeout=300)[0].decode(errors="replace")
+    finally:
+        if task.poll() is None:
+            task.kill()
+    assert (tmp_path / "scontrol-calls").read_text().split() == ["requeue", "4242"], first[-3000:]
+    assert not (sweep / "0_checkpoint_every=1,epochs=40,experiment=smoke,optimizer.popsize=6,seed=5" /
+                "summary.json").exists()
+    again = subprocess.run(command, cwd=tmp_path, env=dict(node, SLURM_RESTART_COUNT="1"), capture_output=True,
+                           text=True, timeout=600)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    run_dir = history[0].parent
+    lines = (run_dir / "history.jsonl").read_text().splitlines()
+    job = json.loads((run_dir / "summary.json").read_text())
+    plain = _plain_run(tmp_path, args)
+    assert [json.loads(x)["epoch"] for x in lines] == list(range(1, plain["epochs"] + 1)) and lines[:2] == before
+    assert job["best"] == plain["best"] and job["best_genome"] == plain["best_genome"]
+    assert (job["epochs"], job["stop_reason"]) == (plain["epochs"], plain["stop_reason"])
