@@ -1,7 +1,7 @@
 """Time from `python -m swarmlab -m ...` to the first job handed to SLURM, for a big sweep.
 
-    python bench/bench_sweep_submit.py [--jobs 10000 ...] [--what slurm|local|validate] [--launcher swarmlab|submitit|both]
-                                       [--checkout DIR]
+    python bench/bench_sweep_submit.py [--jobs 10000 ...] [--what slurm|local|validate]
+                                       [--launcher swarmlab|submitit|both] [--checkout DIR]
 
 A fake `sbatch` (and `srun`) on PATH records when it is first called (and answers as sbatch does), so no
 cluster is needed: what is timed is swarmlab's own work before submitting (parsing,
@@ -25,8 +25,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+SUBMITIT = "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"  # hydra-submitit-launcher's
 LAUNCHERS = {"swarmlab": [],  # conf/hydra/launcher/slurm.yaml's own target
-             "submitit": ["hydra.launcher._target_=hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"]}
+             "submitit": [f"hydra.launcher._target_={SUBMITIT}"]}
 
 FAKE_SBATCH = """#!/bin/sh
 # stands in for SLURM's sbatch: note the first call, answer like sbatch
@@ -133,7 +134,8 @@ def main() -> None:
                 print(f"{jobs} jobs ({checkout}, --what {args.what}): {label} after {t:.1f} s "
                       f"({t / jobs * 1e3:.2f} ms a job)", flush=True)
             else:
-                print(f"{jobs} jobs ({checkout}, --what {args.what}): {label}: none within {args.limit:g} s", flush=True)
+                print(f"{jobs} jobs ({checkout}, --what {args.what}): {label}: none within {args.limit:g} s",
+                      flush=True)
 
 
 if __name__ == "__main__":

@@ -179,9 +179,9 @@ def test_a_slurm_job_requeued_by_scontrol_resumes_from_its_checkpoint(tmp_path):
     env = dict(os.environ, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
     sweep = tmp_path / "sweep"
     args = [*SMOKE, "epochs=40", "checkpoint_every=1", "optimizer.popsize=6", "seed=5"]
-    proc = subprocess.Popen([sys.executable, "-m", "swarmlab", "-m", "hydra/launcher=slurm", "hydra.launcher.timeout_min=10",
-                             "hydra.launcher.max_num_timeout=1", f"hydra.sweep.dir={sweep}", *args], cwd=tmp_path,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-m", "swarmlab", "-m", "hydra/launcher=slurm",
+                             "hydra.launcher.timeout_min=10", "hydra.launcher.max_num_timeout=1",
+                             f"hydra.sweep.dir={sweep}", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
     pickle = sweep / ".submitit" / "4242" / "4242_submitted.pkl"
     try:
         for _ in range(3000):
@@ -213,8 +213,8 @@ def test_a_slurm_job_requeued_by_scontrol_resumes_from_its_checkpoint(tmp_path):
     assert (tmp_path / "scontrol-calls").read_text().split() == ["requeue", "4242"], first[-3000:]
     assert not (sweep / "0_checkpoint_every=1,epochs=40,experiment=smoke,optimizer.popsize=6,seed=5" /
                 "summary.json").exists()
-    again = subprocess.run(command, cwd=tmp_path, env=dict(node, SLURM_RESTART_COUNT="1"), capture_output=True,
-                           text=True, timeout=600)
+    again = subprocess.run(command, check=False, cwd=tmp_path, env=dict(node, SLURM_RESTART_COUNT="1"),
+                           capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
     run_dir = history[0].parent
     lines = (run_dir / "history.jsonl").read_text().splitlines()

@@ -26,8 +26,9 @@ from __future__ import annotations
 import logging
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from hydra.core.utils import JobReturn, filter_overrides
 from hydra.plugins.launcher import Launcher
@@ -178,8 +179,8 @@ class _SweepLauncher(Launcher):
         if "max_num_timeout" in self.params:
             init[f"{self.EXECUTOR}_max_num_timeout"] = self.params["max_num_timeout"]
         executor = submitit.AutoExecutor(cluster=self.EXECUTOR, **init)
-        executor.update_parameters(**{k if k in BASE_PARAMS else f"{self.EXECUTOR}_{k}": v
-                                      for k, v in self.params.items() if k not in ("submitit_folder", "max_num_timeout")})
+        params = {k: v for k, v in self.params.items() if k not in ("submitit_folder", "max_num_timeout")}
+        executor.update_parameters(**{k if k in BASE_PARAMS else f"{self.EXECUTOR}_{k}": v for k, v in params.items()})
         return executor
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
