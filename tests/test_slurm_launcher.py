@@ -181,7 +181,8 @@ def test_a_slurm_job_requeued_by_scontrol_resumes_from_its_checkpoint(tmp_path):
     args = [*SMOKE, "epochs=40", "checkpoint_every=1", "optimizer.popsize=6", "seed=5"]
     proc = subprocess.Popen([sys.executable, "-m", "swarmlab", "-m", "hydra/launcher=slurm",
                              "hydra.launcher.timeout_min=10", "hydra.launcher.max_num_timeout=1",
-                             f"hydra.sweep.dir={sweep}", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+                             f"hydra.sweep.dir={sweep}", *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, start_new_session=True)
     pickle = sweep / ".submitit" / "4242" / "4242_submitted.pkl"
     try:
         for _ in range(3000):
