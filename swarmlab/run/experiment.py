@@ -261,8 +261,10 @@ class Experiment:
         cfg = self.cfg
         self.interrupts.install()
         status = "FAILED"
+        looping = False  # a ConfigError before the first epoch is about the setup, not a stopped run
         try:
             self.reporters.start(self)
+            looping = True
             # a run its optimiser stopped, killed while finishing, ends again without another epoch;
             # the budgets (epochs, max_episodes) are the loop's own checks, and a resume may raise them
             stop_reason = self.stop_reason if self.stop_reason not in ("epochs", "max_episodes") else None
@@ -329,6 +331,8 @@ class Experiment:
                               f"{rundir.resume_command(self.run_dir)}") from None
         except ConfigError as exc:  # the loop's environment failed (a cluster lost all its workers, ...)
             status = "FAILED"
+            if not looping:
+                raise
             raise ConfigError(f"{exc}; {self.stopped_at()}") from None
         finally:
             try:
