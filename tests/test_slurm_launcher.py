@@ -224,3 +224,33 @@ def test_a_slurm_job_requeued_by_scontrol_resumes_from_its_checkpoint(tmp_path):
     assert [json.loads(x)["epoch"] for x in lines] == list(range(1, plain["epochs"] + 1)) and lines[:2] == before
     assert job["best"] == plain["best"] and job["best_genome"] == plain["best_genome"]
     assert (job["epochs"], job["stop_reason"]) == (plain["epochs"], plain["stop_reason"])
+
+
+def _compose(overrides):
+    from hydra import compose, initialize_config_dir
+
+    from swarmlab.core import registry
+    from swarmlab.core.paths import conf_dir
+
+    registry.load_components()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose("config", overrides=list(overrides), return_hydra_config=True)
+
+
+@pytest.mark.parametrize("launcher,compiled_here", [("basic", True), ("submitit_local", True), ("slurm_local", True),
+                                                    ("slurm", False), ("submitit_slurm", False)])
+def test_the_sweep_compiles_its_kernel_only_where_its_jobs_run(tmp_path, monkeypatch, launcher, compiled_here):
+    """WarmKernels compiles before the jobs on this machine for launchers that run them here, and
+    leaves SLURM's jobs to compile on their nodes (warm_on_node); either marks the kernel done."""
+    from swarmlab.run import sweep
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cpu"))  # where the marker goes
+    cfg = _compose([*SMOKE, f"hydra/launcher={launcher}"])
+    assert sweep.runs_elsewhere(cfg) is not compiled_here
+    sweep.WarmKernels().on_multirun_start(cfg)
+    assert sweep.kernel_marker(cfg).exists() is compiled_here
+    sweep.warm_on_node(cfg)
+    assert sweep.kernel_marker(cfg).exists()
+    other = _compose([*SMOKE, f"hydra/launcher={launcher}", "world.n_agents=7"])
+    assert sweep.kernel_marker(other) != sweep.kernel_marker(cfg)  # another kernel, another marker
+    assert sweep.kernel_marker(_compose([*SMOKE, "seed=9"])) == sweep.kernel_marker(_compose(SMOKE))  # same kernel
