@@ -265,8 +265,10 @@ class Experiment:
         cfg = self.cfg
         self.interrupts.install()
         status = "FAILED"
+        looping = False  # a ConfigError before the first epoch is about the setup, not a stopped run
         try:
             self.reporters.start(self)
+            looping = True
             # a run its optimiser stopped, killed while finishing, ends again without another epoch;
             # the budgets (epochs, max_episodes) are the loop's own checks, and a resume may raise them
             stop_reason = self.stop_reason if self.stop_reason not in ("epochs", "max_episodes") else None
@@ -332,6 +334,11 @@ class Experiment:
             raise ConfigError(f"{where}: cannot write ({exc.strerror or exc}); the run stopped at epoch {self.epoch}, "
                               f"its checkpoint holds epoch {self.checkpoint_epoch}; free space, then resume with: "
                               f"{rundir.resume_command(self.run_dir)}") from None
+        except ConfigError as exc:  # the loop's environment failed (a cluster lost all its workers, ...)
+            status = "FAILED"
+            if not looping:
+                raise
+            raise ConfigError(f"{exc}; {self.stopped_at()}") from None
         finally:
             try:
                 self.evaluator.close()
@@ -340,6 +347,15 @@ class Experiment:
                     (self.run_dir / rundir.FINISHING).unlink(missing_ok=True)
             finally:
                 self.interrupts.restore()
+
+    def stopped_at(self) -> str:
+        """Where a run that stopped on an error stands: the epoch its checkpoint holds, and the
+        command that resumes it from there (the same directory, its own overrides)."""
+        command = rundir.resume_command(self.run_dir)
+        if not self.checkpoint_path.exists():
+            return f"the run stopped at epoch {self.epoch} before its first checkpoint; start it again with: {command}"
+        return (f"the run stopped at epoch {self.epoch} and can be resumed from its checkpoint at epoch "
+                f"{self.checkpoint_epoch} with: {command}")
 
     def summary(self, stop_reason: str) -> dict:
         """summary.json: the run's best with the score of each set (the test score is the `test`
