@@ -16,8 +16,11 @@ says little about the others (docs/learning-speed.md). This optimiser runs in tw
            search distribution is scored as one more candidate, since the mean of a converging
            CMA-ES is usually better than any of its samples.
 
-When pycma stops (its step sizes or the fitness stopped changing) the search starts again
-from the best refined network with the first step size, `refinements` counting the starts.
+After `refine_epochs` refining epochs it explores again, from EONS's population with the
+refined centre in it, for at least as many epochs, then refines the best network EONS has
+then: structure search and parameter search take turns. When pycma stops first (its step
+sizes or the fitness stopped changing) the search starts again around its centre with the
+first step size; `refinements` counts the starts.
 The run's best is chosen as for any optimiser: on the validation spawns where there are any
 (`spawns.validation`), so a candidate that is lucky on one epoch's draw is not the result.
 
@@ -63,7 +66,7 @@ class EONSCMAConfig(EONSConfig):
     refine_spawns: int = 5  # more training spawns each refining epoch, fresh from spawns.train_pool
     # 0: refine to the end of the run. n > 0: after n refining epochs go back to exploring (the
     #   refined mean joins EONS's population) for at least n epochs, then refine again, and so on
-    refine_epochs: int = 0
+    refine_epochs: int = 30
     # the parameters refined: neuron Threshold / Leak, synapse Weight / Delay (Delay: the synapse's)
     refine_props: list[str] = field(default_factory=lambda: ["Threshold", "Leak", "Weight", "Delay"])
 
