@@ -18,8 +18,8 @@ is recorded. Nothing in the run reads those scores; the episodes they cost are n
 are what settings are chosen on. Results append to OUT/<method>.jsonl, one line per seed.
 
 The target is the symbolic controller's test score measured in the same results (the mean
-of its seeds' results); "episodes to target" is the first point of a run's curve at or above
-it.
+of its seeds' results); "episodes to target" is where a run's curve reaches it for good (from
+that point on the run's result stays at or above it).
 """
 from __future__ import annotations
 
@@ -45,6 +45,7 @@ METHODS: dict[str, list[str]] = {
     "refine_rate3": ["experiment=snn_refine_rate3"],
 }
 DEFAULT_BUDGET = 30_000
+RATE3_TARGET = 0.90  # the 3-bin decoder's target (issue: every seed at least 0.90 on the test spawns)
 CURVE = "learning_curve.jsonl"  # in the run directory: one line per change of the run's best
 # reporters of a plain run that draw or track: not what is measured, and they cost time
 DROPPED = ["~reporter.mlflow", "~reporter.figures", "~reporter.animation"]
@@ -127,18 +128,34 @@ def load(out: Path) -> dict[str, dict[int, dict]]:
 
 
 def reached(run: dict, target: float) -> int | None:
-    for p in run["curve"]:
-        if p.get("test") is not None and p["test"] >= target:
-            return int(p["episodes"])
-    return None
+    """The episodes from which on the run's result stays at or above target (None: it ends below).
+
+    A result chosen on the training spawn can fall back below the target later, so the first
+    crossing alone would flatter it; a run counts as there once its result no longer leaves."""
+    points = [p for p in run["curve"] if p.get("test") is not None]
+    if not points or points[-1]["test"] < target:
+        return None
+    at = points[-1]["episodes"]
+    for p in reversed(points):
+        if p["test"] < target:
+            break
+        at = p["episodes"]
+    return int(at)
+
+
+def target_of(method: str, symbolic: float) -> float:
+    return RATE3_TARGET if method.endswith("_rate3") else symbolic
 
 
 def curve_at(run: dict, grid: np.ndarray) -> np.ndarray:
-    """The test score of the run's best after each budget in grid (NaN before it has one)."""
+    """The test score of the run's best after each budget in grid (NaN before it has one, and
+    past the run's budget)."""
     out = np.full(len(grid), np.nan)
     for p in run["curve"]:
         if p.get("test") is not None:
             out[grid >= p["episodes"]] = p["test"]
+    if run.get("stop_reason") in ("max_episodes", "epochs"):  # its budget ended it; a converged search's result stands
+        out[grid > run["episodes"]] = np.nan
     return out
 
 
@@ -149,13 +166,14 @@ def table(out: Path, figure: Path | None) -> str:
     target = float(np.mean([r["test"] for r in runs["symbolic"].values()]))
     lines = [f"Target: the symbolic controller's test score, mean of its {len(runs['symbolic'])} seeds' results: "
              f"**{target:.4f}**.", "",
+             "The 3-bin decoder's rows (`*_rate3`) count episodes to 0.90 instead.", "",
              "| method | seeds | budget | result test score: median [min, max] | seeds at or above the target | "
              "episodes to the target: median [min, max] | per seed: test (episodes to target) |",
              "|---|---|---|---|---|---|---|"]
     for method in [m for m in METHODS if m in runs]:
         rs = [runs[method][s] for s in sorted(runs[method])]
         tests = np.array([r["test"] for r in rs])
-        hits = [reached(r, target) for r in rs]
+        hits = [reached(r, target_of(method, target)) for r in rs]
         ok = sum(h is not None for h in hits)
         # a seed that never reached it counts as above its budget, so the median is an upper figure only then
         eps = np.array([h if h is not None else np.inf for h in hits], dtype=float)
@@ -176,7 +194,7 @@ def table(out: Path, figure: Path | None) -> str:
         budget = max(r["budget"] for m in runs.values() for r in m.values())
         grid = np.linspace(0, budget, 301)
         fig, ax = plt.subplots(figsize=(7.5, 4.5))
-        for method in [m for m in METHODS if m in runs]:
+        for method in [m for m in METHODS if m in runs and not m.endswith("_rate3")]:
             curves = np.array([curve_at(r, grid) for r in runs[method].values()])
             with np.errstate(all="ignore"):
                 import warnings
