@@ -78,8 +78,8 @@ def _run_chunk(spec, genomes, spawn_seeds, record, threads):
     episode = episode_from_spec(spec)
     try:
         safe = numba.threading_layer() != "workqueue"
-    except ValueError:  # no parallel kernel has run in this process yet: the layer is not chosen
-        safe = False
+    except ValueError:  # no numba parallel loop has run in this process (the episode kernel has none:
+        safe = True  # its threads are Python's, swarmlab.core.episode.run_threads), so none can abort
     with contextlib.nullcontext() if safe else _WORKQUEUE:
         return episode.run(genomes, spawn_seeds, record=record)
 

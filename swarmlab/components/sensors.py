@@ -62,6 +62,9 @@ class BinaryCone(Sensor):
         self.cfg = cfg
         self.radius = world.radius if world is not None else None
         self._params: np.ndarray | None = None
+        if getattr(world, "n_agents", GRID_MIN_AGENTS) < GRID_MIN_AGENTS:  # every pair tested each tick
+            # (the same readings as the grid path's): no grid to compile, no memory, no state
+            self.kernel_module, self.memory, self.stateful = "swarmlab.components.pairs", 0, False
 
     def kernel_params(self) -> np.ndarray:
         """[range, cos(fov/2), sin(fov/2), mode, p_fp, p_fn, noise_seed] then the cell table

@@ -61,6 +61,8 @@ class PlaneWorld(World):
         self.ticks = cfg.ticks
         self.radius = cfg.agent_radius
         self.extent = cfg.arena_size
+        if cfg.n_agents < GRID_MIN_AGENTS:  # every pair tested each tick: no grid to compile, no state
+            self.kernel_module, self.stateful = "swarmlab.components.pairs", False
 
     def preflight(self) -> None:
         # random sequential placement of discs in a square jams near 55 % cover: refuse well before that

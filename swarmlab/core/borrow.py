@@ -26,6 +26,9 @@ wide loop used to slow the clock); the lockstep processor's lane loops ran 12-21
 (then 8 int64 lanes a register), while the episode's physics ran about 5 % slower, so only the functions
 that call it get it. A CPU without AVX-512 vectorises as wide as it can; results are identical.
 
+`claim(counter)` adds 1 to `counter[0]` atomically and returns the value before: the episode
+kernel's threads take its groups one at a time from one shared counter (swarmlab.core.episode).
+
 `shl32(x, s)` and `ashr32(x, s)` shift int32 values as int32 instructions (s in 0 .. 31). numba
 computes on int64 whatever its operands, and LLVM cannot narrow a shift back (nor an index it
 widened), so a loop of int32 lanes that shifts fell back to 8 lanes a vector and 64-bit gathers.
@@ -103,6 +106,18 @@ def wide_vectors(typingctx):
         set.add(builder.function.attributes, '"prefer-vector-width"="512"')
         return context.get_dummy_value()
     return types.none(), codegen
+
+
+@intrinsic
+def claim(typingctx, counter):
+    """counter[0] += 1 as one atomic step; returns the value before. `counter`: an int64 array."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        return builder.atomic_rmw("add", data, context.get_constant(types.int64, 1), "monotonic")
+    return types.int64(counter), codegen
 
 
 def _int32_op(name):
