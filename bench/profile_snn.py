@@ -6,8 +6,7 @@ Runs real episodes of the network (`--spawns` of them side by side, as the episo
 records every agent's reading at every tick, and replays those readings through the controller's
 compiled `act` alone (encoder, lockstep processor, decoder) with no physics: the processor does
 exactly the work it does inside the episode.  The replay runs on the first 16, 32, ... lanes and
-fits time = fixed + per_lane * lanes (over the lane counts that run the general loop, not
-FIXED_LANES' own), which splits the controller's cost into what every visit of
+fits time = fixed + per_lane * lanes, which splits the controller's cost into what every visit of
 a neuron, fire and synapse pays whatever the lanes (loop set-up, event bit sets, the tick's
 encoding and decoding) and what each lane adds (the vector work).  The whole episode
 (`Episode.run`) is timed beside it, alternating rounds, the minimum of each; one core, CPU time.
@@ -44,7 +43,6 @@ def main() -> None:
     from bench_snn_episode import network_path
 
     from swarmlab.core.assembly import episode_for
-    from swarmlab.snn.lockstep import FIXED_LANES
     from swarmlab.snn.network import Network
 
     numba.set_num_threads(1)
@@ -78,17 +76,14 @@ def main() -> None:
         episode_best = min(episode_best, time.process_time() - t)
 
     per_episode = {lanes: 1000 * s * n / lanes for lanes, s in best.items()}  # ms per n-agent episode
-    # the fit over the general loop alone: FIXED_LANES lanes run a loop compiled for that count
-    general = [k for k in sizes if k != FIXED_LANES]
+    general = sizes
     slope, fixed = np.polyfit(general, [1000 * best[k] for k in general], 1)  # ms per replay
     print(f"{args.network}: {ep.world.ticks} ticks, {n} agents a spawn, {args.spawns} spawns side by side; "
           f"replay of the controller alone, min of {args.rounds} rounds, 1 core")
     for lanes in sizes:
-        own = (f"  (its own loop: x{best[lanes] / (fixed + slope * lanes) * 1000:.2f} of the general one's fit)"
-               if lanes == FIXED_LANES else "")
-        print(f"  {lanes:4d} lanes: {1000 * best[lanes]:8.3f} ms per replay, {per_episode[lanes]:.3f} ms per episode{own}")
+        print(f"  {lanes:4d} lanes: {1000 * best[lanes]:8.3f} ms per replay, {per_episode[lanes]:.3f} ms per episode")
     share = 1000 * best[all_lanes] / (1000 * episode_best)
-    print(f"  fit of the general loop ({', '.join(map(str, general))} lanes): {fixed:.3f} ms fixed + {slope:.4f} ms "
+    print(f"  fit ({', '.join(map(str, general))} lanes): {fixed:.3f} ms fixed + {slope:.4f} ms "
           f"a lane per replay; at {all_lanes} lanes "
           f"{100 * fixed / (fixed + slope * all_lanes):.0f} % fixed, "
           f"{1000 * fixed * n / all_lanes / ep.world.ticks:.3f} us fixed a tick and episode")

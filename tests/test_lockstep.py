@@ -111,7 +111,7 @@ def _encoder_spikes(rng, n_ticks, n_agents, n_spikes=10):
 
 
 @pytest.mark.parametrize("leak", [True, False])
-@pytest.mark.parametrize("n_agents", [1, 3, 10, 17, 75, FIXED_LANES - 5, FIXED_LANES])  # FIXED_LANES: its own loop
+@pytest.mark.parametrize("n_agents", [1, 3, 10, 17, 75, FIXED_LANES - 5, FIXED_LANES])  # FIXED_LANES: a group's lanes
 def test_random_networks_match_per_agent_processor(leak, n_agents):
     rng = np.random.default_rng(100 + n_agents + 7 * leak)
     total = 0
@@ -275,7 +275,7 @@ def test_kernels_are_compiled_without_overlap_checks():
     from swarmlab.snn import lockstep
 
     assert NOALIAS == {"noalias": True}
-    for fn in (lockstep._cycles_any, lockstep._cycles_fixed, lockstep.lockstep_table_spikes, world.resolve_collisions,
+    for fn in (lockstep._cycles_any, lockstep.lockstep_table_spikes, world.resolve_collisions,
                world.resolve_collisions_grid, world._near_pairs, world._scan_pairs, world._sort_pairs, grid.build,
                sensors._sense_pairs, sensors._sense_grid, dynamics.step, fitness.tick, symbolic.act):
         assert fn.targetoptions.get("noalias") is True, fn.__name__

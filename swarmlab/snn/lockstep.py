@@ -49,8 +49,7 @@ loops it dispatches to, see ``swarmlab.core.borrow``):
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
 one encoding per reading value),
-``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[o, a]; a state of
-``FIXED_LANES`` lanes with as many count columns runs a loop compiled for that lane count).
+``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[o, a]).
 """
 from __future__ import annotations
 
@@ -369,9 +368,11 @@ def _cycles_kernel(fixed_lanes):
 
 
 # 16 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
-# episodes run in, with its own compiled loop; every other count runs the general one
+# side-by-side episodes run in. They run the general loop: a loop compiled for this count ran them
+# about 10 % faster, but its compile doubled the processor's share of a cold start (about 7 s of
+# CPU), paid by every run that scores on several spawns, and the training path (one episode per
+# network) never ran it. `_cycles_kernel(FIXED_LANES)` still builds it, for comparisons.
 FIXED_LANES = 160
-_cycles_fixed = _cycles_kernel(FIXED_LANES)
 _cycles_any = _cycles_kernel(0)
 
 
@@ -383,7 +384,4 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
         raise IndexError("lockstep_cycles: counts has more columns than the state has lanes")
     if n_cycles > MAX_CYCLES - st.now[0]:
         raise OverflowError("lockstep_cycles: a run past cycle MAX_CYCLES (int32 cycles in the lanes)")
-    if st.charge.shape[1] == FIXED_LANES and counts.shape[1] == FIXED_LANES:
-        _cycles_fixed(net, c, st, n_cycles, counts, x86_wrap)
-    else:
-        _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
+    _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
