@@ -123,9 +123,13 @@ def _physics(x, y, heading, hx, hy, v, w, reading, n, sx, sy, radius, world_p, d
     sensor_sense(sensor_p, x, y, hx, hy, radius, n, reading, noise_key, t{sensor_memory_param}{sensor_state_param})
     if t >= first_tick:  # the ticks before it are never read (Fitness.first_tick)
         fitness_tick(fitness_p, x, y, hx, hy, n, series[j, t])
-    if t >= descriptor_first:  # likewise the descriptor's (`none` measures nothing: never)
+{descriptor_call}'''
+
+# a descriptor with no features is never called (descriptor_first = ticks): nor is it compiled
+DESCRIPTOR_CALL = """\
+    if t >= descriptor_first:  # likewise the descriptor's
         descriptor_tick(descriptor_p, x, y, hx, hy, v, w, n, dseries[j, t])
-'''
+"""
 
 PLAIN_ACT = "from {controller} import init as controller_init, act as controller_act"
 CODEC_ACT = '''\
@@ -166,11 +170,11 @@ def _state_fields(group: str, stateful: bool) -> dict[str, str]:
 
 
 def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0,
-                  stateful: tuple[str, ...] = ()) -> str:
+                  stateful: tuple[str, ...] = (), measures: bool = True) -> str:
     """The generated module's text for these component modules (group -> kernel_module);
     `sensor_memory`: the sensor's `memory` (int64 words per agent kept across ticks);
     `stateful`: the groups (world, sensor) whose component is `stateful` (its `init` makes
-    the state its kernel keeps)."""
+    the state its kernel keeps); `measures`: whether the descriptor has features to measure."""
     act = (CODEC_ACT if uses_codec else PLAIN_ACT).format(**modules)
     words = int(sensor_memory)
     return TEMPLATE.format(
@@ -180,13 +184,13 @@ def kernel_source(modules: dict[str, str], uses_codec: bool, sensor_memory: int 
         sensor_memory_own=", own_sensor_memory" if words > 0 else "",
         sensor_memory_slice=f", sensor_memory[{words} * lo:{words} * hi]" if words > 0 else "",
         sensor_memory_param=", memory" if words > 0 else "",
-        **modules)
+        descriptor_call=DESCRIPTOR_CALL if measures else "", **modules)
 
 
 def assemble_kernel(modules: dict[str, str], uses_codec: bool, sensor_memory: int = 0,
-                    stateful: tuple[str, ...] = ()):
+                    stateful: tuple[str, ...] = (), measures: bool = True):
     """The batch kernel for these component modules (compiled on first call, cached on disk)."""
-    source = kernel_source(modules, uses_codec, sensor_memory, stateful)
+    source = kernel_source(modules, uses_codec, sensor_memory, stateful, measures)
     h = hashlib.sha256(source.encode())
     h.update(source_key().encode())  # swarmlab itself (functions the components inline)
     for name in sorted(set(modules.values())):
@@ -270,7 +274,8 @@ class Episode:
         if controller.uses_codec:
             modules.update(encoder=encoder.kernel_module, decoder=decoder.kernel_module)
         stateful = tuple(g for g, c in (("world", world), ("sensor", sensor)) if getattr(c, "stateful", False))
-        self.kernel = assemble_kernel(modules, controller.uses_codec, int(getattr(sensor, "memory", 0)), stateful)
+        self.kernel = assemble_kernel(modules, controller.uses_codec, int(getattr(sensor, "memory", 0)), stateful,
+                                      int(descriptor.n_features) > 0)
         first = fitness.first_tick(world.ticks) if hasattr(fitness, "first_tick") else 0
         if isinstance(first, bool) or not isinstance(first, (int, np.integer)) or not 0 <= first <= world.ticks:
             raise ConfigError(f"fitness: {type(fitness).__name__}.first_tick({world.ticks}) returned {first!r}; "
