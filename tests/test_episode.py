@@ -132,3 +132,49 @@ def test_fitness_without_first_tick_reads_every_tick_and_a_bad_one_is_refused():
         Plain.first_tick = lambda self, ticks, bad=bad: bad
         with pytest.raises(ConfigError, match="first_tick"):
             Episode(ep.world, ep.dynamics, ep.sensor, ep.controller, Plain())
+
+
+def test_small_swarms_compile_the_every_pair_parts_with_the_same_results():
+    """Below GRID_MIN_AGENTS the plane world and the binary cone name components/pairs.py as their
+    kernel module (the grid's kernels are not compiled); the episodes equal, to the bit, those of
+    a kernel built from their general modules, which take the every-pair path there too."""
+    import copy
+
+    from swarmlab.components.grid import GRID_MIN_AGENTS
+    from swarmlab.core.episode import Episode
+
+    ep, _ = episode_for(["world.ticks=200", "fitness.window=100", "sensor.p_false_positive=0.05"])
+    assert ep.world.kernel_module == ep.sensor.kernel_module == "swarmlab.components.pairs"
+    assert not ep.world.stateful and not ep.sensor.stateful and ep.sensor.memory == 0
+    world, sensor = copy.copy(ep.world), copy.copy(ep.sensor)
+    world.kernel_module, world.stateful = "swarmlab.components.world", True
+    sensor.kernel_module, sensor.stateful, sensor.memory = "swarmlab.components.sensors", True, 1
+    general = Episode(world, ep.dynamics, sensor, ep.controller, ep.fitness, ep.encoder, ep.decoder, ep.descriptor)
+    assert general.kernel is not ep.kernel
+    genomes = np.random.default_rng(3).uniform(size=(8, 4))
+    small, full = ep.run(genomes, [0, 3], record=True), general.run(genomes, [0, 3], record=True)
+    assert np.array_equal(small.trajectory, full.trajectory) and np.array_equal(small.series, full.series)
+    big, _ = episode_for([f"world.n_agents={GRID_MIN_AGENTS}", "world.arena_size=2.4"])
+    assert big.world.kernel_module == "swarmlab.components.world" and big.world.stateful
+    assert big.sensor.kernel_module == "swarmlab.components.sensors" and big.sensor.memory == 1
+
+
+def test_threads_take_every_group_once():
+    """run_threads: however many threads run the kernel, each group is run by exactly one."""
+    from numba import njit
+
+    from swarmlab.core.borrow import claim
+    from swarmlab.core.episode import run_threads
+
+    @njit(nogil=True)
+    def count(hits, next_group):
+        while True:
+            g = claim(next_group)
+            if g >= hits.shape[0]:
+                break
+            hits[g] += 1
+
+    for threads in (1, 2, 5):
+        hits, counter = np.zeros(1000, np.int64), np.zeros(1, np.int64)
+        run_threads(count, (hits, counter), threads)
+        assert np.all(hits == 1) and counter[0] == 1000 + threads
