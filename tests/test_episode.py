@@ -39,11 +39,13 @@ def test_batch_matches_single_runs_and_thread_count():
     assert default.scores.shape == (1, 1) and np.array_equal(default.scores[0], many.scores[7, :1])
 
 
-def test_joblib_evaluator_bit_identical_to_local():
+@pytest.mark.parametrize("backend", ["loky", "threading"])  # threading: two chunks' kernels at once in one process
+def test_joblib_evaluator_bit_identical_to_local(backend):
     ep, _ = episode_for(["world.ticks=150", "fitness.window=50"])
     genomes = list(np.random.default_rng(2).uniform(size=(6, 4)))
     local = registry.evaluators.build({"name": "local"}).evaluate(ep, genomes)
-    pool = JoblibEvaluator(JoblibConfig(n_jobs=2)).evaluate(ep, genomes)
+    threads = 2 if backend == "threading" else 1  # loky caps a worker's NUMBA_NUM_THREADS at cores // n_jobs
+    pool = JoblibEvaluator(JoblibConfig(n_jobs=2, threads_per_job=threads, backend=backend)).evaluate(ep, genomes)
     assert np.array_equal(local.scores, pool.scores)
 
 

@@ -369,9 +369,9 @@ def _cycles_kernel(fixed_lanes):
 
 # 16 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
 # side-by-side episodes run in. They run the general loop: a loop compiled for this count ran them
-# about 10 % faster, but its compile doubled the processor's share of a cold start (about 7 s of
-# CPU), paid by every run that scores on several spawns, and the training path (one episode per
-# network) never ran it. `_cycles_kernel(FIXED_LANES)` still builds it, for comparisons.
+# about 10 % faster on one machine and no faster on another (bench/RESULTS.md), but its compile
+# doubled the processor's share of a cold start (about 7 s of CPU), paid by every run that scores
+# on several spawns, and the training path (one episode per network) never ran it. `_cycles_kernel(FIXED_LANES)` still builds it, for comparisons.
 FIXED_LANES = 160
 _cycles_any = _cycles_kernel(0)
 
