@@ -54,7 +54,7 @@ def run_once(root: Path, cache: Path, overrides: list[str]) -> dict:
 def check_package(root: Path) -> None:
     out = subprocess.run([sys.executable, "-c", "import swarmlab; print(swarmlab.__file__)"],
                          env={**os.environ, "PYTHONPATH": str(root)}, cwd=tempfile.gettempdir(),
-                         capture_output=True, text=True).stdout
+                         capture_output=True, text=True, check=False).stdout
     if not Path(out.strip()).resolve().is_relative_to(root.resolve()):
         sys.exit(f"{root}: `import swarmlab` gives {out.strip()}, not this checkout's package")
 
