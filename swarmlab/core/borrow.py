@@ -109,6 +109,17 @@ def wide_vectors(typingctx):
 
 
 @intrinsic
+def llvm_inline(typingctx):
+    """Mark the calling function alwaysinline for LLVM: compiled on its own (numba's IR inliner,
+    which copies a function into every caller before typing, is not involved), and inlined into
+    each compiled caller by LLVM when their modules are linked."""
+    def codegen(context, builder, signature, args):
+        builder.function.attributes.add("alwaysinline")
+        return context.get_dummy_value()
+    return types.none(), codegen
+
+
+@intrinsic
 def claim(typingctx, counter):
     """counter[0] += 1 as one atomic step; returns the value before. `counter`: an int64 array."""
     if not (isinstance(counter, types.Array) and counter.dtype == types.int64):

@@ -59,7 +59,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from swarmlab.core.borrow import NOALIAS, ashr32, shl32, wide_vectors
+from swarmlab.core.borrow import NOALIAS, ashr32, borrow, llvm_inline, shl32, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
@@ -292,6 +292,23 @@ def _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap)
     return q_any < I32(0)
 
 
+def _visit_kernel(lk):
+    """`_visit` for the leak lk (-1 .. 4), compiled once on its own with lk a constant and inlined
+    by LLVM into the cycle loops (six copies inlined by numba's IR inliner were about half of the
+    cycle loop's compile)."""
+
+    @nb.njit(cache=True, error_model="numpy", **NOALIAS)
+    def visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap):
+        llvm_inline()
+        wide_vectors()
+        return _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap)
+
+    return visit
+
+
+_visit_none, _visit_0, _visit_1, _visit_2, _visit_3, _visit_4 = (_visit_kernel(lk) for lk in range(-1, 5))
+
+
 def _cycles_kernel(fixed_lanes):
     """lockstep_cycles' loop, compiled for states of `fixed_lanes` lanes and counts of as many columns
     (a compile-time trip count: LLVM drops the loops' remainder dispatch and unrolls them), or for
@@ -305,10 +322,8 @@ def _cycles_kernel(fixed_lanes):
         counts[:, :] = 0
         mask = np.uint64(st.ring.shape[0] - 1)
         n_words = st.queued_any.shape[0]
-        charge = st.charge
-        last = st.last_event
-        queued = st.queued
-        ring = st.ring
+        # borrowed (swarmlab.core.borrow): the visits, inlined by LLVM, pass them on with no reference counts
+        charge, last, queued, ring = borrow((st.charge, st.last_event, st.queued, st.ring))
         t = st.now[0]
         for _ in range(n_cycles):
             t32 = I32(t)
@@ -348,17 +363,17 @@ def _cycles_kernel(fixed_lanes):
                     # one loop per tau = 2**lk, so that its leak constants fold into it (a run-time lk
                     # made every shift a per-lane variable one and kept the factor's cubic for all)
                     if lk < 0:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, -1, x86_wrap)
+                        q_any = _visit_none(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 0:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 0, x86_wrap)
+                        q_any = _visit_0(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 1:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 1, x86_wrap)
+                        q_any = _visit_1(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 2:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 2, x86_wrap)
+                        q_any = _visit_2(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 3:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 3, x86_wrap)
+                        q_any = _visit_3(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     else:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 4, x86_wrap)
+                        q_any = _visit_4(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     any_q |= np.uint64(q_any) << j
                 st.queued_any[wd] = any_q
             t += 1
