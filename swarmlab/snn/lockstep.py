@@ -49,8 +49,7 @@ loops it dispatches to, see ``swarmlab.core.borrow``):
 ``lockstep_spikes(net, c, st, a, k, inputs, offsets, charges)`` (k spikes at once),
 ``lockstep_table_spikes(net, c, st, reading, n, ks, inputs, offsets, charges)`` (every agent, from
 one encoding per reading value),
-``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[o, a]; a state of
-``FIXED_LANES`` lanes with as many count columns runs a loop compiled for that lane count).
+``lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False)`` (counts[o, a]).
 """
 from __future__ import annotations
 
@@ -60,7 +59,7 @@ import numba as nb
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from swarmlab.core.borrow import NOALIAS, ashr32, shl32, wide_vectors
+from swarmlab.core.borrow import NOALIAS, ashr32, borrow, llvm_inline, shl32, wide_vectors
 
 from .processor import INT16_MAX, INT16_MIN, LEAK_LUT, MAX_INPUT_OFFSET, state_sizes
 
@@ -293,6 +292,23 @@ def _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap)
     return q_any < I32(0)
 
 
+def _visit_kernel(lk):
+    """`_visit` for the leak lk (-1 .. 4), compiled once on its own with lk a constant and inlined
+    by LLVM into the cycle loops (six copies inlined by numba's IR inliner were about half of the
+    cycle loop's compile)."""
+
+    @nb.njit(cache=True, error_model="numpy", **NOALIAS)
+    def visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap):
+        llvm_inline()
+        wide_vectors()
+        return _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, lk, x86_wrap)
+
+    return visit
+
+
+_visit_none, _visit_0, _visit_1, _visit_2, _visit_3, _visit_4 = (_visit_kernel(lk) for lk in range(-1, 5))
+
+
 def _cycles_kernel(fixed_lanes):
     """lockstep_cycles' loop, compiled for states of `fixed_lanes` lanes and counts of as many columns
     (a compile-time trip count: LLVM drops the loops' remainder dispatch and unrolls them), or for
@@ -306,10 +322,8 @@ def _cycles_kernel(fixed_lanes):
         counts[:, :] = 0
         mask = np.uint64(st.ring.shape[0] - 1)
         n_words = st.queued_any.shape[0]
-        charge = st.charge
-        last = st.last_event
-        queued = st.queued
-        ring = st.ring
+        # borrowed (swarmlab.core.borrow): the visits, inlined by LLVM, pass them on with no reference counts
+        charge, last, queued, ring = borrow((st.charge, st.last_event, st.queued, st.ring))
         t = st.now[0]
         for _ in range(n_cycles):
             t32 = I32(t)
@@ -349,17 +363,17 @@ def _cycles_kernel(fixed_lanes):
                     # one loop per tau = 2**lk, so that its leak constants fold into it (a run-time lk
                     # made every shift a per-lane variable one and kept the factor's cubic for all)
                     if lk < 0:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, -1, x86_wrap)
+                        q_any = _visit_none(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 0:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 0, x86_wrap)
+                        q_any = _visit_0(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 1:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 1, x86_wrap)
+                        q_any = _visit_1(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 2:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 2, x86_wrap)
+                        q_any = _visit_2(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     elif lk == 3:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 3, x86_wrap)
+                        q_any = _visit_3(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     else:
-                        q_any = _visit(ring, charge, last, queued, slot, m, n_lanes, t32, thr, 4, x86_wrap)
+                        q_any = _visit_4(ring, charge, last, queued, slot, m, n_lanes, t32, thr, x86_wrap)
                     any_q |= np.uint64(q_any) << j
                 st.queued_any[wd] = any_q
             t += 1
@@ -369,9 +383,11 @@ def _cycles_kernel(fixed_lanes):
 
 
 # 16 episodes of 10 robots side by side (SNNController.lanes): the lane count of the groups most
-# episodes run in, with its own compiled loop; every other count runs the general one
+# side-by-side episodes run in. They run the general loop: a loop compiled for this count ran them
+# about 10 % faster on one machine and no faster on another (bench/RESULTS.md), but its compile
+# doubled the processor's share of a cold start (about 7 s of CPU), paid by every run that scores
+# on several spawns, and the training path (one episode per network) never ran it. `_cycles_kernel(FIXED_LANES)` still builds it, for comparisons.
 FIXED_LANES = 160
-_cycles_fixed = _cycles_kernel(FIXED_LANES)
 _cycles_any = _cycles_kernel(0)
 
 
@@ -383,7 +399,4 @@ def lockstep_cycles(net, c, st, n_cycles, counts, x86_wrap=False):
         raise IndexError("lockstep_cycles: counts has more columns than the state has lanes")
     if n_cycles > MAX_CYCLES - st.now[0]:
         raise OverflowError("lockstep_cycles: a run past cycle MAX_CYCLES (int32 cycles in the lanes)")
-    if st.charge.shape[1] == FIXED_LANES and counts.shape[1] == FIXED_LANES:
-        _cycles_fixed(net, c, st, n_cycles, counts, x86_wrap)
-    else:
-        _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
+    _cycles_any(net, c, st, n_cycles, counts, x86_wrap)
