@@ -148,9 +148,9 @@ def target_of(method: str, symbolic: float) -> float:
 
 
 def curve_at(run: dict, grid: np.ndarray) -> np.ndarray:
-    """The test score of the run's best after each budget in grid (NaN before it has one, and
+    """The test score of the run's best after each budget in grid (0 before it has one, NaN
     past the run's budget)."""
-    out = np.full(len(grid), np.nan)
+    out = np.zeros(len(grid))  # no result yet: 0, so the median over seeds does not skip a slow seed
     for p in run["curve"]:
         if p.get("test") is not None:
             out[grid >= p["episodes"]] = p["test"]
@@ -210,7 +210,7 @@ def table(out: Path, figure: Path | None) -> str:
         ax.set_ylim(0.9, 1.0)
         ax.set_xlabel("simulated episodes (training and validation)")
         ax.set_ylabel("test score of the run's best (spawns 1..100)")
-        ax.set_title("Learning speed: milling, 10 robots (band: range over seeds)")
+        ax.set_title("Learning speed: milling, 10 robots (band: range over seeds; no result yet = 0)")
         ax.legend(loc="lower right", fontsize=8)
         fig.tight_layout()
         figure.parent.mkdir(parents=True, exist_ok=True)
