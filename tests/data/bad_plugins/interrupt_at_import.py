@@ -1,0 +1,2 @@
+"""A plugin that raises KeyboardInterrupt at import (the bad-input corpus)."""
+raise KeyboardInterrupt
