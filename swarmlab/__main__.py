@@ -23,6 +23,9 @@ PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--
 VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                "--config-dir", "-cd", "--experimental-rerun")
 MAX_JOBS_CHECKED = 10_000
+# a single run's directory that did not exist before this command: the folder above it that did
+# (a run refused before its first checkpoint takes back what it made there)
+FRESH_RUN: dict[str, Path] = {}
 
 
 def fail(message: str, code: int = 2) -> None:
@@ -52,6 +55,46 @@ def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:
         elif not arg.startswith("-"):
             overrides.append(arg)
     return overrides, multirun, skip
+
+
+def check_flags(argv: list[str]) -> list[str]:
+    """Hydra's own flags, checked with Hydra's own argument parser, in one line (its argparse
+    prints a usage block and exits); the config it would read must exist. Returns the command
+    line with the flags first: Hydra's parser takes overrides only before the first flag, so
+    `experiment=smoke -m seed=1,2` works as `-m experiment=smoke seed=1,2` does."""
+    from hydra._internal.utils import get_args_parser
+
+    from swarmlab.core.paths import conf_dir
+
+    if "--version" in argv:
+        return argv  # argparse prints the version and exits: nothing to check
+    parser = get_args_parser()
+
+    def error(message: str) -> None:
+        raise ConfigError(f"{message} (python -m swarmlab --help lists the flags)")
+
+    parser.error = error  # type: ignore[method-assign]
+    args = parser.parse_intermixed_args(argv)
+    if args.experimental_rerun is not None:  # Hydra unpickles the file it names: a file someone hands you runs code
+        raise ConfigError(f"--experimental-rerun {args.experimental_rerun}: not supported (it unpickles a file); "
+                          f"continue a run with resume=DIR or repeat it with the overrides in its "
+                          f".hydra/overrides.yaml")
+    for flag, value in (("--config-path", args.config_path), ("--config-dir", args.config_dir)):
+        if value is not None and not Path(value).is_dir():
+            raise ConfigError(f"{flag} {value}: expected a directory of YAML configs, "
+                              f"{'got a file' if Path(value).exists() else 'no such directory'}")
+    if args.config_name is not None:
+        name = args.config_name.removesuffix(".yaml")
+        where = [Path(p) for p in (args.config_path,) if p] or [conf_dir()]
+        if not any((d / f"{name}.yaml").is_file() for d in where):
+            available = sorted(p.stem for d in where for p in d.glob("*.yaml"))
+            raise ConfigError(f"--config-name {args.config_name}: no such config in {where[0]} "
+                              f"(available: {', '.join(available) or 'none'})")
+    overrides = list(args.overrides)
+    flags = list(argv)
+    for o in overrides:  # the overrides in order, each taken out of the flags once
+        flags.remove(o)
+    return [*flags, *overrides]
 
 
 def check_writable(key: str, directory: Path) -> None:
@@ -109,21 +152,27 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
     jobs itself: then one job per end of every swept range is checked instead."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 
+    swept = {id(o): sweep_values(o) for o in parsed if o.is_discrete_sweep()}
     if not basic:
-        jobs: list[list[str]] = [[], []]
+        # every value of a choice() (each with the other parameters at their first value) and
+        # both ends of an interval(): the values a sampling sweeper can pick
+        options: list[tuple[str, list[str]]] = []
         for o in parsed:
             key = o.get_key_element()
             if o.is_discrete_sweep():
-                values = list(o.sweep_string_iterator())
-                ends = [values[0], values[-1]]
+                values = swept[id(o)]
             elif o.is_sweep_override():  # interval(a, b)
-                ends = [str(o.value().start), str(o.value().end)]
+                values = [str(o.value().start), str(o.value().end)]
                 if o.value().start > o.value().end:
                     raise ConfigError(f"{o.input_line}: expected interval(low, high) with low <= high")
             else:
-                ends = [o.get_value_element_as_str()] * 2
-            for job, v in zip(jobs, ends):
-                job.append(f"{key}={v}")
+                values = [o.get_value_element_as_str()]
+            options.append((key, values))
+        first = [f"{key}={values[0]}" for key, values in options]
+        jobs: list[list[str]] = [first]
+        for i, (key, values) in enumerate(options):
+            for v in values[1:]:
+                jobs.append([*first[:i], f"{key}={v}", *first[i + 1:]])
         return jobs
     for o in parsed:
         if o.is_sweep_override() and not o.is_discrete_sweep():
@@ -142,6 +191,38 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
 DIRECTIONS = ("maximize", "minimize")
 
 
+def sweep_values(o) -> list[str]:
+    """The values of a list, range() or glob() sweep; none is an error (Hydra launches 0 jobs)."""
+    from hydra.core.override_parser.types import Glob
+
+    try:
+        values = list(o.sweep_string_iterator())
+    except Exception as exc:
+        raise ConfigError(f"{o.input_line}: {one_line(exc)}") from None
+    if not values:
+        why = (f"glob() matches no option of {o.key_or_group}" if isinstance(o.value(), Glob)
+               else "the range is empty")
+        raise ConfigError(f"{o.input_line}: the sweep has no values ({why})")
+    return values
+
+
+JOB_KEYS = ("hydra.job.num", "hydra.job.id", "hydra.job.override_dirname")
+
+
+def check_subdir(base, swept: list) -> None:
+    """Every job of a sweep needs a folder of its own: `hydra.sweep.subdir` must depend on the job."""
+    import re
+
+    raw = OmegaConf.to_container(base.hydra.sweep, resolve=False).get("subdir")
+    text = "" if raw is None else str(raw)
+    named = set(re.findall(r"\$\{\s*([A-Za-z0-9_.]+)\s*\}", text))
+    keys = {o.get_key_element().lstrip("+~") for o in swept if o.is_sweep_override()}
+    if not any(k in text for k in JOB_KEYS) and not named & keys:
+        raise ConfigError(f"hydra.sweep.subdir: {text!r} is the same for every job, which would write into one "
+                          f"folder; include ${{hydra.job.num}} (the default is "
+                          f"${{hydra.job.num}}_${{swarmlab_dirname:${{hydra.job.override_dirname}}}})")
+
+
 def check_sweeper(sweeper) -> None:
     """A sampling sweeper's own settings (Optuna's n_trials, n_jobs, direction), before any trial runs."""
     target = str(sweeper.get("_target_", ""))
@@ -154,7 +235,8 @@ def check_sweeper(sweeper) -> None:
     direction = sweeper.get("direction")
     directions = list(direction) if OmegaConf.is_list(direction) or isinstance(direction, (list, tuple)) \
         else [direction]
-    if not directions or any(str(d).lower() not in DIRECTIONS for d in directions):
+    names = [str(getattr(d, "name", d)).lower() for d in directions]  # optuna's own default is an enum
+    if not directions or any(n not in DIRECTIONS for n in names):
         raise ConfigError(f"hydra.sweeper.direction: expected maximize or minimize (or a list of them), "
                           f"got {direction!r}")
 
@@ -209,6 +291,20 @@ def precompose(argv: list[str]) -> None:
         except Exception as exc:
             raise ConfigError(one_line(exc)) from None
         check_writable(key, directory)
+        if not multirun and not directory.exists() and not directory.is_symlink():
+            above = directory.absolute()
+            while not above.exists() and above != above.parent:
+                above = above.parent
+            FRESH_RUN["above"] = above
+        from swarmlab.run.validate import check_launcher
+
+        choice = next((o.get_value_element_as_str() for o in parsed if o.key_or_group == "hydra/launcher"), None)
+        check_launcher(base.hydra.get("launcher"), choice)
+        for o in parsed:  # `+` adds a key no launcher has (Hydra passes it on, and the launcher never starts)
+            if o.is_add() and str(o.key_or_group).startswith("hydra.launcher."):
+                known = sorted(k for k in base.hydra.launcher if f"hydra.launcher.{k}" != o.key_or_group)
+                raise ConfigError(f"{o.key_or_group}: unknown key; hydra/launcher={choice or 'basic'} has "
+                                  f"{', '.join(known)}")
         if not multirun:
             jobs = [None]  # the one job is the config composed above: no second composition
         else:
@@ -217,6 +313,8 @@ def precompose(argv: list[str]) -> None:
             params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
             swept = parse([*params, *overrides], loader)
             jobs = expand_jobs(swept, basic)
+            if len(jobs) > 1 or not basic:
+                check_subdir(base, swept)
         if jobs == [None]:
             _validate_one(base, "")
         else:
@@ -393,6 +491,7 @@ def _task(cfg) -> float:
     try:
         summary = experiment.run(cfg, run_dir)
     except ConfigError as exc:
+        take_back(run_dir, cfg)
         fail(str(exc))
     from swarmlab.core import registry
 
@@ -410,6 +509,28 @@ def _task(cfg) -> float:
     return float(summary["objective"]["value"])
 
 
+def take_back(run_dir: Path, cfg) -> None:
+    """A run refused before its first checkpoint, in a directory this command made, leaves
+    nothing: the directory goes, and each folder above it this command made that is empty now.
+    A run with a checkpoint, a resume or a directory that was there before keeps everything."""
+    import shutil
+
+    from swarmlab.run import checkpoints
+
+    above = FRESH_RUN.get("above")
+    run_dir = run_dir.absolute()
+    if above is None or cfg.get("resume") or checkpoints.exists(run_dir) or not run_dir.is_relative_to(above):
+        return
+    shutil.rmtree(run_dir, ignore_errors=True)
+    for folder in run_dir.parents:
+        if folder == above or not folder.is_relative_to(above):
+            break
+        try:
+            folder.rmdir()  # only when empty: a folder another run uses stays
+        except OSError:
+            break
+
+
 def main(argv: list[str] | None = None) -> None:
     import hydra
 
@@ -419,7 +540,14 @@ def main(argv: list[str] | None = None) -> None:
         from swarmlab.core.paths import conf_dir
         from swarmlab.core.registry import load_components
 
-        load_components()
+        argv = check_flags(argv)
+        if split_argv(argv)[2]:  # --help, --version, completion: no component is built, so no plugin runs
+            import swarmlab.components  # noqa: F401  (the built-ins' options, which the help composes)
+            from swarmlab.core.plugins import register_search_path
+
+            register_search_path()  # the plugins' YAML options (conf/) still appear in the help
+        else:
+            load_components()
         argv = with_resume(argv)
         precompose(argv)
     except ConfigError as exc:

@@ -452,6 +452,13 @@ def _raises_not_implemented(fn) -> bool:
     return code is not None and "NotImplementedError" in code.co_names
 
 
+# the number of arguments of the compiled parts whose signature does not depend on the class
+# (a world's or sensor's grows with its state and memory): checked when a plugin loads, before
+# numba's typing error would name only the generated kernel
+KERNEL_ARITY = {("fitness", "tick"): 7, ("descriptor", "tick"): 9, ("dynamics", "step"): 9, ("encoder", "encode"): 5,
+                ("decoder", "decode"): 4, ("controller", "init"): 3, ("controller", "act"): 7}
+
+
 def kernel_functions(group: str, cls: type) -> tuple[str, ...]:
     if group == "controller":
         return ("init", "make_act") if getattr(cls, "uses_codec", False) else ("init", "act")

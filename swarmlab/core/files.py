@@ -85,15 +85,45 @@ class LineLog:
 
 def _first_existing(path: Path) -> Path:
     p = path
-    while not p.exists() and p != p.parent:
+    while not p.exists() and not p.is_symlink() and p != p.parent:
         p = p.parent
     return p
+
+
+# kernel filesystems: no file can be made there, though access() grants root write permission
+PSEUDO_FILESYSTEMS = ("proc", "sysfs", "devtmpfs", "devpts", "cgroup", "cgroup2", "debugfs", "tracefs", "securityfs",
+                      "configfs", "pstore", "bpf", "efivarfs", "fusectl", "hugetlbfs", "mqueue", "binfmt_misc")
+
+
+def filesystem_type(path: Path, mounts: str | None = None) -> str | None:
+    """The type of the filesystem `path` lies on (the longest mount point above it in
+    /proc/mounts), or None where that cannot be read."""
+    if mounts is None:
+        try:
+            mounts = Path("/proc/mounts").read_text()
+        except OSError:
+            return None
+    target = str(Path(os.path.abspath(path)))
+    best, kind = "", None
+    for line in mounts.splitlines():
+        parts = line.split()
+        if len(parts) < 3:
+            continue
+        point = parts[1].replace("\\040", " ")
+        if (target == point or target.startswith(point.rstrip("/") + "/")) and len(point) >= len(best):
+            best, kind = point, parts[2]
+    return kind
 
 
 def check_creatable(field: str, directory: Path, what: str) -> None:
     """`directory` exists as a writable directory, or could be made (no file in the way, writable parent)."""
     directory = Path(directory).absolute()
     base = _first_existing(directory)
+    if base.is_symlink() and not base.exists():
+        raise ConfigError(f"{field}: {what} {directory}: {base} is a dangling symbolic link")
+    kind = filesystem_type(base)
+    if kind in PSEUDO_FILESYSTEMS:
+        raise ConfigError(f"{field}: cannot create {what} {directory} ({base} is on the {kind} kernel filesystem)")
     if not base.is_dir():
         raise ConfigError(f"{field}: {what} {directory} lies under {base}, which is a file, not a directory")
     if not os.access(base, os.W_OK | os.X_OK):

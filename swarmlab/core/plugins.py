@@ -116,10 +116,15 @@ def _import(name: str, source: str, load) -> None:
         for r in registry.REGISTRIES.values():
             r.forget(name)
         raise
-    except Exception as exc:
+    except (Exception, SystemExit, KeyboardInterrupt) as exc:  # a plugin may not end or interrupt the command
         for r in registry.REGISTRIES.values():
             r.forget(name)
-        raise ConfigError(f"{source}: plugin failed to import: {type(exc).__name__}: {exc}") from None
+        if isinstance(exc, SystemExit):
+            what = f"called sys.exit({exc.code!r}) at import"
+        else:
+            text = " ".join(str(exc).split())[:300]
+            what = f"failed to import: {type(exc).__name__}" + (f": {text}" if text else "")
+        raise ConfigError(f"{source}: plugin {what}") from None
     _LOADED[name] = source
     try:
         registry.check_kernel_parts(name)
@@ -131,7 +136,7 @@ def _import(name: str, source: str, load) -> None:
 
 def load_plugins() -> list[str]:
     """Import every plugin once; returns the module names loaded."""
-    _register_search_path()
+    register_search_path()
     for ep in entry_points(group="swarmlab.plugins"):
         _import(ep.value.split(":")[0], f"entry point {ep.name} ({ep.value})", ep.load)
     dirs = plugin_dirs()
@@ -190,7 +195,9 @@ class SwarmlabSearchPath(SearchPathPlugin):
             search_path.append(provider="swarmlab-plugin", path=f"file://{d}")
 
 
-def _register_search_path() -> None:
+def register_search_path() -> None:
+    """The plugins' conf/ trees and swarmlab's sweeper, for Hydra: YAML only, no plugin's code runs
+    (what `--help` needs to list every option)."""
     Plugins.instance().register(SwarmlabSearchPath)  # idempotent
     # the default sweeper (conf/hydra/sweeper/validated.yaml), named here rather than left to
     # Hydra's scan of the hydra_plugins namespace, which an editable install can hide

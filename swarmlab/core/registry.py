@@ -125,6 +125,10 @@ class Registry:
         if missing:
             raise ConfigError(f"{entry.origin}: {self.group}={entry.name} ({entry.cls.__name__}) does not set "
                               f"{', '.join(missing)} (see the {self.group} contract in swarmlab/core/contracts.py)")
+        n = getattr(component, "n_features", 1)
+        if self.group == "fitness" and (isinstance(n, bool) or not isinstance(n, int) or n < 1):  # a score needs a feature
+            raise ConfigError(f"{entry.origin}: {self.group}={entry.name} ({entry.cls.__name__}): n_features must be "
+                              f"a positive integer (the numbers its tick writes per tick), got {n!r}")
         return component
 
     def check_kernel_parts(self, origin: str) -> None:
@@ -144,6 +148,17 @@ class Registry:
             if missing:
                 raise ConfigError(f"{origin}: {self.group}={e.name}: kernel_module {module_name} does not define "
                                   f"{', '.join(missing)} (see the compiled parts in swarmlab/core/contracts.py)")
+            for f in contracts.kernel_functions(self.group, e.cls):
+                want = contracts.KERNEL_ARITY.get((self.group, f))
+                try:
+                    params = inspect.signature(getattr(getattr(module, f), "py_func", getattr(module, f))).parameters
+                except (TypeError, ValueError):
+                    continue
+                if want is not None and len(params) != want and not any(
+                        p.kind is inspect.Parameter.VAR_POSITIONAL for p in params.values()):
+                    raise ConfigError(f"{origin}: {self.group}={e.name}: {module_name}.{f}({', '.join(params)}) takes "
+                                      f"{len(params)} arguments, expected {want} (see the compiled parts in "
+                                      f"swarmlab/core/contracts.py)")
 
     def origins(self) -> set[str]:
         """The modules that registered this group's options (no loading)."""
@@ -258,6 +273,49 @@ def load_components() -> None:
 
     check_kernel_parts("swarmlab")
     load_plugins()
+
+
+def plugin_fault(exc: BaseException, configs: dict[str, Any]) -> ConfigError | None:
+    """A one-line error naming the plugin component that `exc` came from, or None when no plugin
+    of `configs` is involved (then it is swarmlab's own error). Evidence: the plugin's file in a
+    traceback or a message of the exception's chain, its compiled function named (numba's
+    typing errors), or an exception out of the compiled episode (built-in compiled parts do not
+    raise) when plugins put compiled parts into it."""
+    import sys
+    import traceback
+
+    chain, e = [], exc
+    while e is not None and e not in chain and len(chain) < 10:
+        chain.append(e)
+        e = e.__cause__ or e.__context__
+    files = {f.filename for e in chain for f in traceback.extract_tb(e.__traceback__)}
+    text = " ".join(str(e) for e in chain)
+    from_episode = any(f.replace("\\", "/").endswith("swarmlab/core/episode.py") for f in files)
+    named, compiled = [], []
+    for group in GROUPS:
+        options = configs.get(group)
+        for cfg in ((options or {}).values() if group in LIST_GROUPS else [options]):
+            name = getattr(cfg, "name", None)
+            entry = REGISTRIES[group]._entries.get(str(name)) if name is not None else None
+            if entry is None or entry.origin.startswith("swarmlab"):
+                continue
+            module = sys.modules.get(getattr(entry.cls, "kernel_module", None) or entry.origin)
+            path = str(getattr(module, "__file__", "") or "")
+            parts = [getattr(module, f, None) for f in contracts.kernel_functions(group, entry.cls)] if module else []
+            if (any(p is not None and repr(getattr(p, "py_func", p)) in text for p in parts)
+                    or (path and (path in files or path in text)) or f"{entry.origin}." in text):
+                named.append((group, entry))
+            elif any(p is not None for p in parts):
+                compiled.append((group, entry))
+    blamed = named or (compiled if from_episode else [])
+    if not blamed:
+        return None
+    first = chain[-1]  # the original error (numba wraps one raised in a parallel region)
+    detail = " ".join(str(first).split())
+    detail = detail if len(detail) <= 300 else detail[:297] + "..."
+    who = ", ".join(f"{g}={e.name} (plugin {e.origin})" for g, e in blamed)
+    how = "" if named else "its compiled part raised in the episode: "
+    return ConfigError(f"{who}: {how}{type(first).__name__}" + (f": {detail}" if detail else ""))
 
 
 def check_kernel_parts(origin_prefix: str) -> None:

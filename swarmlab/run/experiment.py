@@ -43,7 +43,7 @@ from swarmlab.core.errors import ConfigError
 from swarmlab.core.files import atomic_write_json
 from swarmlab.run import checkpoints, rundir
 from swarmlab.run.reporting import ReporterSet
-from swarmlab.run.spawns import ScoreCache, max_epoch_episodes, score_epoch
+from swarmlab.run.spawns import EpochScores, ScoreCache, max_epoch_episodes, score_epoch
 
 
 def _epoch_record(epoch: int, train: np.ndarray, train_best: float, times: dict, extra: dict) -> dict:
@@ -277,8 +277,7 @@ class Experiment:
                     t1 = time.perf_counter()
                     if self.score_cache is not None:
                         self.score_cache.next_epoch()
-                    scored = score_epoch(self.evaluator, self.episode, genomes, self.spawns, self.epoch,
-                                         self.settings.seed, self.score_cache)
+                    scored = self.score(genomes)
                     t2 = time.perf_counter()
                     if getattr(self.optimizer, "uses_descriptors", False):  # quality diversity
                         self.optimizer.tell(genomes, scored.fitness, scored.descriptors)
@@ -336,6 +335,30 @@ class Experiment:
             finally:
                 self.interrupts.restore()
 
+    def score(self, genomes) -> EpochScores:
+        """One epoch's scores; a plugin that fails in the episode (a compiled part that raises or
+        does not type, a reduction that raises, here or in a worker) or gives non-finite scores
+        stops the run in one line naming it."""
+        try:
+            scored = score_epoch(self.evaluator, self.episode, genomes, self.spawns, self.epoch, self.settings.seed,
+                                 self.score_cache)
+        except (ConfigError, OSError):
+            raise
+        except Exception as exc:
+            fault = registry.plugin_fault(exc, self.configs)
+            if fault is None:
+                raise
+            raise fault from None
+        scores = np.asarray(scored.scores, dtype=float)
+        if not np.isfinite(scores).all():
+            bad = scores[~np.isfinite(scores)].flat[0]
+            name = self.configs["fitness"].name
+            origin = registry.fitnesses.entry(name).origin
+            where = "" if origin.startswith("swarmlab") else f" (plugin {origin})"
+            raise ConfigError(f"fitness={name}{where}: a non-finite score ({bad}) in epoch {self.epoch + 1}; a "
+                              f"fitness's reduce must give finite numbers")
+        return scored
+
     def summary(self, stop_reason: str) -> dict:
         """summary.json: the run's best with the score of each set (the test score is the `test`
         reporter's), the spawn sets, and the objective a sweeper reads (`objective`)."""
@@ -361,6 +384,15 @@ class Experiment:
             "components": {g: getattr(c, "name", None) for g, c in self.configs.items() if g != "reporter"},
             "reporters": list(self.reporters.names),
         }
+
+
+def _configs_of(cfg: DictConfig) -> dict:
+    """The typed group configs, for naming a plugin at fault (empty when they do not build)."""
+    try:
+        settings = typed_config(cfg)
+    except Exception:
+        return {}
+    return {g: getattr(settings, g) for g in registry.GROUPS if getattr(settings, g, None) is not None}
 
 
 def run(cfg: DictConfig, run_dir: Path) -> dict:
@@ -395,11 +427,14 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             exp = Experiment(cfg, run_dir)
             if state is not None:
                 exp.restore(ckpt, state)
-        except ConfigError:  # refused: take back what building made (pycma's log folder), keep the rest
+        except Exception as exc:  # refused: take back what building made (pycma's log folder), keep the rest
+            fault = exc if isinstance(exc, ConfigError) else registry.plugin_fault(exc, _configs_of(cfg))
             for name in set(os.listdir(run_dir)) - before:
                 path = run_dir / name
                 shutil.rmtree(path) if path.is_dir() else path.unlink()
-            raise
+            if fault is None or fault is exc:
+                raise
+            raise fault from None
         try:
             return exp.run()
         except KeyboardInterrupt:

@@ -127,6 +127,27 @@ def retry(fn, *args, seconds: float = 300.0, **kwargs):
             delay = min(delay * 2, 2.0)
 
 
+# the schemes of MLflow's artifact repositories (mlflow.store.artifact.artifact_repository_registry,
+# MLflow 3; tests/test_tracking.py compares): read here without importing MLflow, seconds at a start
+ARTIFACT_SCHEMES = ("file", "s3", "gs", "wasbs", "abfss", "ftp", "sftp", "hdfs", "viewfs", "dbfs", "http", "https",
+                    "mlflow-artifacts", "runs", "models", "b2", "r2")
+
+
+def is_mlflow_db(db: Path) -> bool:
+    """An empty SQLite file (MLflow makes its tables) or one that holds MLflow's tables; read only."""
+    import sqlite3
+
+    try:
+        con = sqlite3.connect(f"{db.absolute().as_uri()}?mode=ro", uri=True, timeout=5)
+        try:
+            tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return True  # locked or damaged: MLflow's own error names it when the run opens the store
+    return not tables or {"experiments", "runs"} <= tables
+
+
 def check_store_dir(cfg: MlflowConfig) -> None:
     """A SQLite store's directory can be created and written, and the store passes the quick
     checks of `check_store`; raises ConfigError in one line."""
@@ -160,8 +181,15 @@ def check_store(cfg: MlflowConfig) -> None:
         db = _sqlite_path(uri)
         if db is None or not str(db):
             raise ConfigError(f"{field}: {uri!r}: expected sqlite:///PATH/mlflow.db (three slashes, then a path)")
+        if str(db) in (":memory:", "") or str(db).startswith("file::memory:"):
+            raise ConfigError(f"{field}: {uri!r} is an in-memory database, which keeps nothing after the run; "
+                              f"expected sqlite:///PATH/mlflow.db")
+        if db.is_symlink() and not db.exists():
+            raise ConfigError(f"{field}: the MLflow store {db} is a dangling symbolic link (to {os.readlink(db)})")
         if db.is_dir():
             raise ConfigError(f"{field}: the MLflow store {db} is a directory, expected a SQLite file")
+        if db.exists() and not db.is_file():
+            raise ConfigError(f"{field}: the MLflow store {db} is not a regular file (a device, fifo or socket)")
         if db.exists():
             try:
                 with open(db, "rb") as f:
@@ -170,6 +198,9 @@ def check_store(cfg: MlflowConfig) -> None:
                 raise ConfigError(f"{field}: the MLflow store {db} cannot be read ({exc.strerror})") from None
             if head and head != SQLITE_HEADER:
                 raise ConfigError(f"{field}: the MLflow store {db} is not a SQLite database")
+            if head and not is_mlflow_db(db):  # MLflow would add its tables to another program's database
+                raise ConfigError(f"{field}: {db} is a SQLite database of another program (it has tables, none "
+                                  f"of them MLflow's); name a new file or an MLflow store")
             if not os.access(db, os.W_OK):
                 raise ConfigError(f"{field}: the MLflow store {db} is not writable")
         parent = db.parent if str(db.parent) else Path(".")
@@ -190,6 +221,10 @@ def check_store(cfg: MlflowConfig) -> None:
         except (OSError, ValueError) as exc:
             raise ConfigError(f"{field}: the MLflow server {uri} does not answer ({getattr(exc, 'strerror', None) or exc})") from None
     art = _artifact_location(cfg, uri)
+    art_scheme = art.split("://", 1)[0].lower() if art and "://" in art else "file"
+    if art_scheme not in ARTIFACT_SCHEMES:
+        raise ConfigError(f"reporter.mlflow.artifact_location: {art!r}: MLflow stores no artifacts at {art_scheme}://; "
+                          f"expected a folder or one of {', '.join(s + '://' for s in ARTIFACT_SCHEMES)}")
     if art and art.startswith("file:"):
         from urllib.parse import unquote, urlparse
 

@@ -31,7 +31,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from swarmlab.core.errors import ConfigError, one_line
-from swarmlab.core.files import check_creatable
+from swarmlab.core.files import check_creatable, filesystem_type  # noqa: F401  (filesystem_type: also read here)
 
 # what a sane single epoch may take on this machine before it is refused (it would look like a hang)
 MAX_EPOCH_SECONDS = 24 * 3600.0
@@ -39,6 +39,12 @@ MAX_EPOCH_SECONDS = 24 * 3600.0
 # network controller adds its own: `cost`); linear in the agents from 36 on (the cell-list grid),
 # measured by bench/bench_cost_model.py (bench/RESULTS.md) and rounded up
 AGENT_TICK_SECONDS = 1.0e-6
+# a network optimiser's own work per epoch (EONS: starting_nodes, starting_edges, num_mutations of
+# each of the population's networks): bytes per neuron or synapse held, seconds per one drawn or
+# mutated (a lower bound: Python-level operators take microseconds each)
+NETWORK_ITEM_BYTES = 64
+NETWORK_ITEM_SECONDS = 1.0e-6
+NETWORK_SIZES = ("starting_nodes", "starting_edges", "num_mutations")
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")
 
 
@@ -167,8 +173,22 @@ def available_memory() -> int:
     return avail
 
 
+def check_budget(run, configs: dict[str, Any]) -> None:
+    """`max_episodes` must allow one epoch: the loop stops before an epoch that could pass it,
+    so a smaller budget ends the run before it starts (exit 0, nothing learnt)."""
+    from swarmlab.run.spawns import max_epoch_episodes
+
+    if not run.max_episodes:
+        return
+    key, pop = population_of(configs["optimizer"])
+    need = max_epoch_episodes(run.spawns, pop)
+    if run.max_episodes < need:
+        raise ConfigError(f"max_episodes: expected at least one epoch's {need} episodes ({key} = {pop} x the "
+                          f"training spawns, validation included), got {run.max_episodes}")
+
+
 def population_of(opt: Any) -> tuple[str, int]:
-    for key in ("popsize", "population_size"):
+    for key in ("popsize", "population_size", "batch_size"):
         if hasattr(opt, key):
             return f"optimizer.{key}", int(getattr(opt, key))
     return "optimizer", 1
@@ -200,11 +220,18 @@ def estimate(configs: dict[str, Any], cores: int | None = None, spawns: int = 1)
     cost = cost(configs, n) if cost is not None else {}
     per_job += int(cost.get("task_bytes", 0))
     genomes += pop * int(cost.get("genome_bytes", 0))
+    opt = configs["optimizer"]
+    sizes = {f"optimizer.{k}": int(getattr(opt, k)) for k in NETWORK_SIZES
+             if isinstance(getattr(opt, k, None), int) and not isinstance(getattr(opt, k), bool)}
+    networks = pop * (sizes.get("optimizer.starting_nodes", 0) + sizes.get("optimizer.starting_edges", 0))
+    genomes += networks * NETWORK_ITEM_BYTES
+    breeding = (networks + pop * sizes.get("optimizer.num_mutations", 0)) * NETWORK_ITEM_SECONDS  # one process
     host = series + reduce_tmp + trajectory + genomes
     work = jobs * ticks * n * (AGENT_TICK_SECONDS + float(cost.get("agent_tick_seconds", 0.0)))
     return {"memory": host + per_job * cores, "host_memory": host, "task_memory": per_job, "core_seconds": work,
             "seconds": work / cores, "population_key": pop_key, "population": pop, "agents": n, "ticks": ticks,
-            "spawns": spawns}
+            "spawns": spawns, "network_sizes": sizes, "network_bytes": networks * NETWORK_ITEM_BYTES,
+            "breeding_seconds": breeding}
 
 
 def _size(b: float) -> str:
@@ -265,6 +292,15 @@ def check_resources(configs: dict[str, Any], cfg: DictConfig | None = None, spaw
                "world.n_agents": est["agents"]}
     field = max(factors, key=factors.get)
     skip = "; check_resources=false runs it anyway"
+    net = est["network_sizes"]
+    if net and (est["breeding_seconds"] > MAX_EPOCH_SECONDS or est["network_bytes"] > 0.8 * available_memory()):
+        big = max(net, key=net.get)  # the optimiser's own sizes: the one that is out of bounds
+        of = ", ".join(f"{k.split('.')[1]} = {v}" for k, v in net.items())
+        raise ConfigError(f"{big}: {est['population_key']} = {est['population']} networks of {of} would take about "
+                          f"{_size(est['network_bytes'])} and {est['breeding_seconds'] / 3600:.3g} h of breeding "
+                          f"an epoch (at most {MAX_EPOCH_SECONDS / 3600:g} h and the memory here){skip}")
+    if net and max(net.values()) * est["population"] * NETWORK_ITEM_BYTES > est["host_memory"] / 2:
+        field = max(net, key=net.get)  # the networks dominate the loop's memory: name their size
     if place.get("task_memory") is None:  # the episodes run beside the loop: one budget for both
         need, have = est["memory"], place.get("memory")
     else:
@@ -281,31 +317,73 @@ def check_resources(configs: dict[str, Any], cfg: DictConfig | None = None, spaw
                           f"{cores} cores of {place['where']} (at most {MAX_EPOCH_SECONDS / 3600:g} h){skip}")
 
 
+# ---------------------------------------------------------------------------------------------- launcher
+JOBLIB_BACKENDS = ("loky", "multiprocessing", "threading", "sequential", "dask")  # joblib's own and distributed's
+JOBLIB_PREFER = ("processes", "threads")
+
+
+def _positive_int(launcher, key: str, optional: bool = False, low: int = 1) -> None:
+    value = launcher.get(key)
+    if optional and value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"hydra.launcher.{key}: expected an integer >= {low}{' (or null)' if optional else ''}, "
+                          f"got {value!r}")
+
+
+def check_launcher(launcher, choice: str | None = None) -> None:
+    """The launcher's own settings (joblib's, submitit's), before any job starts: Hydra hands them
+    to the launcher unchecked, which ignores some (an unknown backend) and fails on others only
+    after the sweep began. A SLURM launcher needs SLURM here (`sbatch` on PATH)."""
+    import re
+    import shutil
+
+    if launcher is None:
+        return
+    target = str(launcher.get("_target_", ""))
+    if "JoblibLauncher" in target:
+        n_jobs = launcher.get("n_jobs")
+        if n_jobs is not None and (isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0):
+            raise ConfigError(f"hydra.launcher.n_jobs: expected a non-zero integer (-1: every core), got {n_jobs!r}")
+        backend = launcher.get("backend")
+        if backend is not None and backend not in JOBLIB_BACKENDS:
+            raise ConfigError(f"hydra.launcher.backend: expected one of {', '.join(JOBLIB_BACKENDS)} (or null), "
+                              f"got {backend!r}")
+        prefer = launcher.get("prefer")
+        if prefer is not None and prefer not in JOBLIB_PREFER:
+            raise ConfigError(f"hydra.launcher.prefer: expected processes or threads (or null), got {prefer!r}")
+        if launcher.get("require") not in (None, "sharedmem"):
+            raise ConfigError(f"hydra.launcher.require: expected sharedmem (or null), got {launcher.get('require')!r}")
+        pre = str(launcher.get("pre_dispatch"))
+        if not (pre == "all" or re.fullmatch(r"\s*(\d+\s*\*\s*)?n_jobs\s*", pre) or (pre.isdigit() and int(pre) >= 1)):
+            raise ConfigError(f"hydra.launcher.pre_dispatch: expected all, a positive integer or an expression "
+                              f"such as 2*n_jobs, got {pre!r}")
+        batch = str(launcher.get("batch_size"))
+        if not (batch == "auto" or (batch.isdigit() and int(batch) >= 1)):
+            raise ConfigError(f"hydra.launcher.batch_size: expected auto or a positive integer, got {batch!r}")
+    if target.endswith(("SlurmLauncher", "LocalLauncher")) and "timeout_min" in launcher:  # submitit's queues
+        _positive_int(launcher, "timeout_min")
+        _positive_int(launcher, "cpus_per_task", optional=True)
+        _positive_int(launcher, "tasks_per_node")
+        _positive_int(launcher, "nodes")
+        _positive_int(launcher, "gpus_per_node", optional=True, low=0)
+        mem = launcher.get("mem_gb")
+        if mem is not None and (isinstance(mem, bool) or not isinstance(mem, (int, float)) or not mem > 0):
+            raise ConfigError(f"hydra.launcher.mem_gb: expected a positive number of GB (or null), got {mem!r}")
+        if "array_parallelism" in launcher:
+            _positive_int(launcher, "array_parallelism")
+        if "max_num_timeout" in launcher:
+            _positive_int(launcher, "max_num_timeout", low=0)
+    if target.endswith("SlurmLauncher") and shutil.which("sbatch") is None:
+        raise ConfigError(f"hydra/launcher={choice or 'slurm'}: no SLURM here (sbatch is not on PATH); submit from "
+                          f"the cluster's login node, or run the sweep here with hydra/launcher=joblib")
+
+
 # ---------------------------------------------------------------------------------------------- store
 # filesystems whose file locking SQLite cannot rely on (https://www.sqlite.org/faq.html#q5)
 NETWORK_FILESYSTEMS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "lustre", "gpfs", "beegfs", "ceph", "glusterfs",
                        "fuse.sshfs", "fuse.glusterfs", "fuse.ceph", "9p", "afs", "panfs", "wekafs")
 _WARNED: set[str] = set()
-
-
-def filesystem_type(path: Path, mounts: str | None = None) -> str | None:
-    """The type of the filesystem `path` lies on (the longest mount point above it in
-    /proc/mounts), or None where that cannot be read."""
-    if mounts is None:
-        try:
-            mounts = Path("/proc/mounts").read_text()
-        except OSError:
-            return None
-    target = str(Path(os.path.abspath(path)))
-    best, kind = "", None
-    for line in mounts.splitlines():
-        parts = line.split()
-        if len(parts) < 3:
-            continue
-        point = parts[1].replace("\\040", " ")
-        if (target == point or target.startswith(point.rstrip("/") + "/")) and len(point) >= len(best):
-            best, kind = point, parts[2]
-    return kind
 
 
 def warn_network_store(reporter: Any) -> None:
@@ -368,9 +446,11 @@ def preflight(cfg: DictConfig) -> dict[str, Any]:
         raise ConfigError(f"config: expected a mapping, got {type(cfg).__name__}")
     load_components()
     check_keys(cfg)
-    spawns = check_run_values(cfg).spawns
+    run = check_run_values(cfg)
+    spawns = run.spawns
     configs = component_configs(cfg)
     check_consistency(configs, spawns.seeds("train"))
+    check_budget(run, configs)
     ev_check = getattr(registry.evaluators.entry(configs["evaluator"].name).cls, "check", None)  # optional
     if ev_check is not None:
         ev_check(configs["evaluator"])  # a cluster's scheduler answers

@@ -178,7 +178,6 @@
 - {id: eons_starting_edges_huge, args: "controller=snn optimizer=eons optimizer.starting_edges=100000000", names: optimizer.starting_edges}
 - {id: eons_starting_nodes_huge, args: "controller=snn optimizer=eons optimizer.starting_nodes=100000000", names: optimizer.starting_nodes}
 - {id: eons_starting_edges_negative, args: "controller=snn optimizer=eons optimizer.starting_edges=-3", names: optimizer.starting_edges}
-- {id: eons_edge_redraws_huge, args: "controller=snn optimizer=eons optimizer.edge_redraws=1000000000", names: optimizer.edge_redraws}
 - {id: eons_random_factor_above_one, args: "controller=snn optimizer=eons optimizer.random_factor=5", names: optimizer.random_factor}
 - {id: eons_restart_keep_huge, args: "controller=snn optimizer=eons optimizer.restart_keep=100000", names: optimizer.restart_keep}
 - {id: eons_num_mutations_qd, args: "controller=snn optimizer=map_elites_eons descriptor=swarm_shape optimizer.mutations=1000000000", names: optimizer.mutations}

@@ -18,10 +18,13 @@ from numba import njit
 
 from swarmlab.core.borrow import NOALIAS
 from swarmlab.core.contracts import Controller
-from swarmlab.core.errors import ConfigError, check_finite
+from swarmlab.core.errors import ConfigError, check, check_finite
 from swarmlab.core.registry import controllers
 
 GENES = ("v_a", "w_a", "v_b", "w_b")
+
+
+MIN_ROUNDING = 1e-9
 
 
 @dataclass
@@ -31,6 +34,9 @@ class SymbolicConfig:
 
     def __post_init__(self) -> None:
         check_finite("controller.rounding", self.rounding, "a grid step in [0, 1] (0 = off)", 0, 1)
+        # g / rounding overflows to inf for a subnormal step; any step this small is no grid at all
+        check(self.rounding == 0 or self.rounding >= MIN_ROUNDING, "controller.rounding",
+              f"0 (off) or a grid step of at least {MIN_ROUNDING:g}", self.rounding)
 
 
 @controllers.register("symbolic", SymbolicConfig)

@@ -40,8 +40,10 @@ class CMAESConfig:
     log_files: bool = True  # pycma's outcmaes/ logs, kept in the run's output directory
 
     def __post_init__(self) -> None:
-        check_finite("optimizer.lower", self.lower, "a finite bound", None)
-        check_finite("optimizer.upper", self.upper, "a finite bound", None)
+        # the genome's genes live in [0, 1] (the controller maps them to actions): a bound outside
+        # lets pycma propose genes no controller reads as meant
+        check_finite("optimizer.lower", self.lower, "a bound in [0, 1] (the genes' range)", 0, 1)
+        check_finite("optimizer.upper", self.upper, "a bound in [0, 1] (the genes' range)", 0, 1)
         check(self.lower < self.upper, "optimizer.lower", f"less than optimizer.upper = {self.upper}", self.lower)
         check_finite("optimizer.x0", self.x0, f"an initial mean in [optimizer.lower, optimizer.upper] = "
                      f"[{self.lower}, {self.upper}]", self.lower, self.upper)

@@ -162,8 +162,11 @@ class EONSConfig:
         check(not dict(self.net_mutations), "optimizer.net_mutations",
               "{} (Caspian networks have no network properties)", dict(self.net_mutations))
         pen = list(self.penalty)
-        check(len(pen) == 2 and all(isinstance(p, (int, float)) and math.isfinite(p) and p >= 0 for p in pen),
-              "optimizer.penalty", "[per neuron, per synapse], two finite numbers >= 0", pen)
+        # a penalty is per neuron / synapse, subtracted from a fitness in [0, 1]: one above 1 outweighs any
+        # score, and one near the float range makes a network's penalised fitness -inf
+        check(len(pen) == 2 and all(isinstance(p, (int, float)) and not isinstance(p, bool) and 0 <= p <= 1
+                                    for p in pen),
+              "optimizer.penalty", "[per neuron, per synapse], two numbers in [0, 1]", pen)
         check(self.num_best <= self.population_size, "optimizer.num_best",
               f"at most optimizer.population_size = {self.population_size}", self.num_best)
         check(isinstance(self.restart_below, (int, float)) and not isinstance(self.restart_below, bool)
