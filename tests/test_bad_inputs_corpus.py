@@ -165,10 +165,21 @@ def results(request, finished, tmp_path_factory) -> dict:
     wanted = [item.callspec.params["case_id"] for item in request.session.items
               if getattr(item, "originalname", None) == "test_case" and hasattr(item, "callspec")]
     base = tmp_path_factory.mktemp("corpus")
+    # first one case of each plugin set and tool: its episode kernel compiles once, and the
+    # other cases of that set find it in the cache instead of compiling it side by side
+    first, seen = [], set()
+    for cid in wanted:
+        case = BY_ID[cid]
+        key = (case.get("tool", "swarmlab"), tuple(case.get("plugins", ())))
+        if key[1] and key not in seen:
+            seen.add(key)
+            first.append(cid)
     start = time.perf_counter()
+    out = {}
     with ThreadPoolExecutor(JOBS) as pool:
-        futures = {cid: pool.submit(run_case, BY_ID[cid], base / cid, finished) for cid in wanted}
-        out = {cid: f.result() for cid, f in futures.items()}
+        for stage in (first, [cid for cid in wanted if cid not in first]):
+            futures = {cid: pool.submit(run_case, BY_ID[cid], base / cid, finished) for cid in stage}
+            out.update({cid: f.result() for cid, f in futures.items()})
     wall = time.perf_counter() - start
     slowest = sorted(out.items(), key=lambda kv: -kv[1]["seconds"])[:5]
     print(f"\nbad-input corpus: {len(out)} cases in {wall:.1f} s with {JOBS} at a time; slowest: "

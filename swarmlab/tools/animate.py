@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmlab.core.errors import ConfigError
+from swarmlab.core.paths import genome_path as genome_path_of
 from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-animate"
@@ -638,12 +639,14 @@ def check_agent(episode, agent: int) -> int:
 def load(genome_path: Path, overrides: list[str]):
     """The episode, genome and spawn sets of a saved controller, with the settings it was trained with."""
     from swarmlab.core import assembly
-    from swarmlab.tools.evaluate import compose_config, load_genome_file
+    from swarmlab.tools.evaluate import checked_genome, compose_config, is_run_dir, load_genome_file
 
+    if is_run_dir(genome_path.parent):  # the same checks as swarmlab-evaluate, in the same order
+        inputs.check_run_config(genome_path.parent)
     data = load_genome_file(genome_path)
     cfg = compose_config(genome_path, data, overrides)
     episode = assembly.build_episode(assembly.component_configs(cfg))
-    genome = episode.controller.genome_from_json(data, source=str(genome_path))
+    genome = checked_genome(episode, data, genome_path)
     return episode, genome, assembly.spawns_of(cfg)
 
 
@@ -659,7 +662,7 @@ def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     with cli.errors(PROG, also=(RuntimeError,)):  # imageio-ffmpeg's refusals are RuntimeErrors
         own, overrides = parse(argv)
-        genome_path = Path(own["genome"])
+        genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name (as evaluate)
         gif = str(own["out"] or "").lower().endswith(".gif")  # GIFs are big: fewer, smaller frames by default
         opts = {"every": own["every"] or (2 if gif else 1), "fps": own["fps"], "ticks": own["ticks"],
                 "trail": own["trail"], "width": own["width"] or (640 if gif else 1280)}

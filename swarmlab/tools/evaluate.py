@@ -118,6 +118,15 @@ def spawn_set_of(cfg, spawns: str) -> tuple[str, list[int]]:
     return "custom", seeds
 
 
+def checked_genome(episode, data: dict, genome_path: Path):
+    """The genome of a saved controller's file, after the controller's own checks of it (declared
+    ranges, before any clipping): what every tool that loads one runs (evaluate, animate, viewer)."""
+    check = getattr(episode.controller, "check_genome_data", None)
+    if check is not None:
+        check(data, str(genome_path))
+    return episode.controller.genome_from_json(data, source=str(genome_path))
+
+
 def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     from swarmlab.core import assembly, registry
 
@@ -126,10 +135,7 @@ def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     set_name, seeds = spawn_set_of(cfg, spawns)
     configs = assembly.component_configs(cfg)
     episode = assembly.build_episode(configs)
-    check = getattr(episode.controller, "check_genome_data", None)  # the controller's own checks of its files
-    if check is not None:
-        check(data, str(genome_path))  # declared ranges, before any clipping
-    genome = episode.controller.genome_from_json(data, source=str(genome_path))
+    genome = checked_genome(episode, data, genome_path)
     evaluator = registry.evaluators.build(configs["evaluator"])
     t0 = time.perf_counter()
     try:

@@ -16,6 +16,8 @@ import os
 import sys
 from pathlib import Path
 
+from swarmlab.core.errors import ConfigError
+from swarmlab.core.paths import genome_path as genome_path_of
 from swarmlab.tools import cli, inputs
 
 PROG = "swarmlab-viewer"
@@ -110,16 +112,19 @@ def main(argv: list[str] | None = None) -> None:
     with cli.errors(PROG, also=(RuntimeError,)):  # imageio-ffmpeg's refusals are RuntimeErrors
         args = cli.parse(argv, KEYS, USAGE, __doc__)
         own, overrides = args.own, args.overrides
-        genome_path = Path(own["genome"])
+        genome_path = genome_path_of(own["genome"])  # a file, or a shipped network's name (as evaluate)
         trail = own["trail"]
         episode, genome, spawns = animate.load(genome_path, overrides)
         spawn = spawns.seeds("train")[0] if own["spawn"] is None else own["spawn"]
         agent = animate.check_agent(episode, own["agent"])
-        rec = animate.record(episode, genome, spawn)
         figure = _window() if has_display() else None
-        if figure is None:
+        if figure is None:  # the file is checked before the episode runs
             out = Path(own["out"]) if own["out"] else animate.default_out(genome_path, spawn, agent)
+            if out.suffix.lower() not in (".mp4", ".gif"):
+                raise ConfigError(f"out={out}: expected a .mp4 or .gif file name")
             inputs.check_out_file("out", out)
+        rec = animate.record(episode, genome, spawn)
+        if figure is None:
             print(f"{PROG}: no display; rendering to {out} instead")
             animate.render(rec, out, agent=agent, trail=trail)
             return

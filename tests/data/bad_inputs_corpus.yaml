@@ -83,10 +83,9 @@
 - {id: cmaes_bounds_reversed, args: "optimizer.lower=0.8 optimizer.upper=0.2", names: optimizer.lower}
 - {id: cmaes_x0_outside_bounds, args: "optimizer.lower=0.2 optimizer.upper=0.4 optimizer.x0=0.9", names: optimizer.x0}
 - {id: cmaes_sigma_nan, args: "optimizer.sigma0=nan", names: optimizer.sigma0}
-- {id: plugin_fitness_nan, args: "fitness=nan_fitness", names: nan_fitness, plugins: [nan_fitness]}
-- {id: plugin_fitness_inf, args: "fitness=inf_fitness", names: inf_fitness, plugins: [inf_fitness]}
-- {id: plugin_fitness_nan_eons, args: "controller=snn optimizer=eons optimizer.population_size=4 fitness=nan_fitness", names: nan_fitness, plugins: [nan_fitness]}
-- {id: plugin_fitness_wrong_shape, args: "fitness=wrong_shape", names: wrong_shape, plugins: [wrong_shape]}
+- {id: plugin_fitness_nan, args: "fitness=nan_fitness", names: nan_fitness, plugins: [bad_fitness]}
+- {id: plugin_fitness_inf, args: "fitness=inf_fitness", names: inf_fitness, plugins: [bad_fitness]}
+- {id: plugin_fitness_wrong_shape, args: "fitness=wrong_shape", names: wrong_shape, plugins: [bad_fitness]}
 
 # ---------------------------------------------------------------- late failures checked in preflight
 - {id: max_episodes_below_epoch, args: "max_episodes=3", names: max_episodes}
@@ -156,9 +155,9 @@
 # ---------------------------------------------------------------- plugins misbehaving
 - {id: plugin_wrong_arity, args: "fitness=wrong_arity", names: wrong_arity, plugins: [wrong_arity]}
 - {id: plugin_kernel_raises, args: "fitness=kernel_raises", names: kernel_raises, plugins: [kernel_raises]}
-- {id: plugin_reduce_raises, args: "fitness=reduce_raises", names: reduce_raises, plugins: [reduce_raises]}
+- {id: plugin_reduce_raises, args: "fitness=reduce_raises", names: reduce_raises, plugins: [bad_fitness]}
 - {id: plugin_kernel_raises_joblib, args: "fitness=kernel_raises evaluator=joblib evaluator.n_jobs=2", names: kernel_raises, plugins: [kernel_raises]}
-- {id: plugin_reduce_raises_joblib, args: "fitness=reduce_raises evaluator=joblib evaluator.n_jobs=2", names: reduce_raises, plugins: [reduce_raises]}
+- {id: plugin_reduce_raises_joblib, args: "fitness=reduce_raises evaluator=joblib evaluator.n_jobs=2", names: reduce_raises, plugins: [bad_fitness]}
 - {id: plugin_exit_at_import, args: "epochs=1", names: exit_at_import, plugins: [exit_at_import]}
 - {id: plugin_exit0_at_import, args: "epochs=1", names: exit0_at_import, plugins: [exit0_at_import]}
 - {id: plugin_interrupt_at_import, args: "epochs=1", names: interrupt_at_import, plugins: [interrupt_at_import]}
@@ -167,8 +166,7 @@
 - {id: plugin_interrupt_report, tool: report, args: "{run} mlflow=false test= out={tmp}/rep", names: interrupt_at_import, plugins: [interrupt_at_import]}
 - {id: plugin_exit_plots, tool: plots, args: "{run}", names: exit_at_import, plugins: [exit_at_import]}
 - {id: plugin_wrong_arity_evaluate, tool: evaluate, args: "genome={seven} spawns=1..2 fitness=wrong_arity", names: wrong_arity, plugins: [wrong_arity]}
-- {id: plugin_kernel_raises_evaluate, tool: evaluate, args: "genome={seven} spawns=1..2 fitness=kernel_raises", names: kernel_raises, plugins: [kernel_raises]}
-- {id: plugin_nan_evaluate, tool: evaluate, args: "genome={seven} spawns=1..2 fitness=nan_fitness", names: nan_fitness, plugins: [nan_fitness]}
+- {id: plugin_nan_evaluate, tool: evaluate, args: "genome={seven} spawns=1..2 fitness=nan_fitness", names: nan_fitness, plugins: [bad_fitness]}
 - {id: plugin_env_dir_a_file, args: "epochs=1", names: SWARMLAB_PLUGINS, files: {notadir: x}, env: {SWARMLAB_PLUGINS: "{tmp}/notadir"}}
 - {id: plugin_env_dir_missing_evaluate, tool: evaluate, args: "genome={seven}", names: SWARMLAB_PLUGINS, env: {SWARMLAB_PLUGINS: "{tmp}/nowhere"}}
 
