@@ -23,6 +23,7 @@ PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--
 VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                "--config-dir", "-cd", "--experimental-rerun")
 MAX_JOBS_CHECKED = 10_000
+REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")  # as validate's
 # a single run's directory that did not exist before this command: the folder above it that did
 # (a run refused before its first checkpoint takes back what it made there)
 FRESH_RUN: dict[str, Path] = {}
@@ -91,10 +92,28 @@ def check_flags(argv: list[str]) -> list[str]:
             raise ConfigError(f"--config-name {args.config_name}: no such config in {where[0]} "
                               f"(available: {', '.join(available) or 'none'})")
     overrides = list(args.overrides)
+    for i, o in enumerate(overrides):
+        check_override_text(o, overrides[i - 1] if i else None)
     flags = list(argv)
     for o in overrides:  # the overrides in order, each taken out of the flags once
         flags.remove(o)
     return [*flags, *overrides]
+
+
+def check_override_text(o: str, before: str | None) -> None:
+    """What the shell made of the command line: a word that is no override (a value with a space
+    the shell split), a key missing before `=`, a character Hydra's grammar takes only quoted."""
+    key, eq, value = o.partition("=")
+    if not eq and not o.startswith("~"):
+        if before is not None and "=" in before:
+            raise ConfigError(f"{before.partition('=')[0]}: {o!r} after it is not an override (the shell split a "
+                              f"value with a space); quote the whole override: '{before} {o}'")
+        raise ConfigError(f"{o!r}: expected key=value (or group=option, ~key)")
+    if eq and not key.strip():
+        raise ConfigError(f"{o!r}: an override needs a key before '='")
+    odd = next((c for c in value if ord(c) > 127), None)
+    if odd is not None and not (value[:1] in "'\"" and value[-1:] == value[:1]):
+        raise ConfigError(f"{key}: Hydra reads {odd!r} only in a quoted value; quote it: {key}='{value}'")
 
 
 def check_writable(key: str, directory: Path) -> None:
@@ -141,6 +160,8 @@ def check_group_choices(parsed: list, loader) -> None:
             values = [str(v) for v in o.value()]
         else:
             values = [o.get_value_element_as_str()]
+        if o.value() is None and o.key_or_group in REQUIRED_GROUPS:
+            raise ConfigError(f"{o.input_line}: a run needs a {o.key_or_group}; pick one with {o.key_or_group}=NAME")
         for v in values:
             err = _choices_error(o.key_or_group, v, loader)
             if err:

@@ -209,3 +209,26 @@ def test_case(case_id, results):
     needle = str(case["names"]).replace("{run}", "run").replace("{tmp}/", "")
     assert needle in lines[0], lines[0]
     assert r["after"] == r["before"], f"the folder changed: {sorted(set(r['after']) ^ set(r['before']))[:10]}"
+
+
+@pytest.mark.parametrize("tool, args", [("swarmlab", ["--help"]), ("swarmlab", ["--hydra-help"]),
+                                        ("evaluate", ["--help"]), ("report", ["-h"]), ("plots", ["--help"])])
+def test_help_runs_no_plugin(tmp_path, tool, args):
+    """./plugins/*.py is imported only by a command that builds components: not for --help."""
+    (tmp_path / "plugins").mkdir()
+    shutil.copy(PLUGINS / "help_marker.py", tmp_path / "plugins" / "help_marker.py")
+    r = subprocess.run([sys.executable, "-m", TOOLS[tool], *args], cwd=tmp_path, env=environment({}, tmp_path),
+                       capture_output=True, text=True, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip()
+    assert not (tmp_path / "plugin_was_imported").exists()
+
+
+def test_a_command_that_builds_components_loads_the_plugins(tmp_path):
+    """The other side of test_help_runs_no_plugin: a refused run still loads ./plugins first."""
+    (tmp_path / "plugins").mkdir()
+    shutil.copy(PLUGINS / "help_marker.py", tmp_path / "plugins" / "help_marker.py")
+    r = subprocess.run([sys.executable, "-m", "swarmlab", *SMOKE, "world.n_agents=0"], cwd=tmp_path,
+                       env=environment({}, tmp_path), capture_output=True, text=True, timeout=TIMEOUT)
+    assert r.returncode == 2 and "world.n_agents" in r.stderr
+    assert (tmp_path / "plugin_was_imported").exists()

@@ -92,3 +92,12 @@ def test_unwritable_store_one_line(tmp_path):
 
 
 # Ctrl-C / SIGTERM: tests/test_rerun.py::test_interrupt_marks_killed_names_the_checkpoint_and_the_command_that_resumes
+
+
+def test_the_artifact_schemes_are_mlflows():
+    """The preflight's list of artifact-location schemes (read without importing MLflow) is MLflow's own."""
+    from mlflow.store.artifact.artifact_repository_registry import _artifact_repository_registry
+
+    from swarmlab.run.tracking import ARTIFACT_SCHEMES
+
+    assert set(ARTIFACT_SCHEMES) == set(_artifact_repository_registry._registry) - {""}

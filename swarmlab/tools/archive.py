@@ -32,7 +32,7 @@ from swarmlab.tools.plots import _figure, _save
 
 PROG = "swarmlab-archive"
 USAGE = f"usage: {PROG} RUN_DIR [x=NAME] [y=NAME] [clusters=K] [out=DIR]"
-KEYS = (cli.Key("x"), cli.Key("y"), cli.Key("clusters", cli.integer(1), 6), cli.Key("out"))
+KEYS = (cli.Key("x"), cli.Key("y"), cli.Key("clusters", cli.integer(1, maximum=cli.MAX_COUNT), 6), cli.Key("out"))
 
 
 def _axes(archive: Archive, x: str | None, y: str | None) -> tuple[int, int]:

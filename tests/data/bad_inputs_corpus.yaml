@@ -134,11 +134,11 @@
 - {id: unknown_flag, args: "--frobnicate", names: --frobnicate}
 - {id: unknown_short_flag, args: "-z", names: -z}
 - {id: experimental_rerun_missing, args: "--experimental-rerun {tmp}/nope.pickle", names: --experimental-rerun}
-- {id: run_dir_unquoted_space, args: "'hydra.run.dir={tmp}/a b'", names: hydra.run.dir}
+- {id: run_dir_unquoted_space, args: "hydra.run.dir={tmp}/a b", names: hydra.run.dir}
 - {id: run_dir_non_ascii, args: "hydra.run.dir={tmp}/résultats", names: hydra.run.dir}
-- {id: sweep_dir_unquoted_space, args: "-m seed=1,2 'hydra.sweep.dir={tmp}/my sweep'", names: hydra.sweep.dir}
-- {id: resume_unquoted_space, args: "'resume={tmp}/my run'", names: resume}
-- {id: artifact_unquoted_space, args: "+reporter=mlflow 'reporter.mlflow.artifact_location={tmp}/my art'", names: reporter.mlflow.artifact_location}
+- {id: sweep_dir_unquoted_space, args: "-m seed=1,2 hydra.sweep.dir={tmp}/my sweep", names: hydra.sweep.dir}
+- {id: resume_unquoted_space, args: "resume={tmp}/my run", names: resume}
+- {id: artifact_unquoted_space, args: "+reporter=mlflow reporter.mlflow.artifact_location={tmp}/my art", names: reporter.mlflow.artifact_location}
 - {id: override_unclosed_bracket, args: "spawns.train=[0,1", names: spawns.train}
 - {id: override_unclosed_quote, args: "hydra.run.dir='{tmp}/x", names: hydra.run.dir}
 - {id: override_bad_interpolation, args: "hydra.run.dir=${nope.nothing}", names: hydra.run.dir}
@@ -232,7 +232,7 @@
 - {id: eval_sweep_syntax, tool: evaluate, args: "genome={seven} spawns=1..2 world.n_agents=10,12", names: world.n_agents}
 - {id: eval_mlflow_store_not_mlflow, tool: evaluate, args: "genome={run}/best_genome.json spawns=1..2", names: other.db, sqlite: other.db, env: {MLFLOW_TRACKING_URI: "sqlite:///{tmp}/other.db"}}
 - {id: eval_help_typo, tool: evaluate, args: "--hepl", names: --hepl}
-- {id: eval_unquoted_space_override, tool: evaluate, args: "genome={seven} spawns=1..2 'world.n_agents=1 0'", names: world.n_agents}
+- {id: eval_unquoted_space_override, tool: evaluate, args: "genome={seven} spawns=1..2 world.n_agents=1 0", names: world.n_agents}
 - {id: eval_genome_nan_in_run, tool: evaluate, args: "genome={tmp}/g.json spawns=1..2", names: "genome[0]", files: {g.json: '{"controller": "symbolic", "genome": [NaN, 0.5, 0.5, 0.5]}'}}
 
 # ---------------------------------------------------------------- swarmlab-animate (and the genomes evaluate refuses)
