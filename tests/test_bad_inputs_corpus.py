@@ -133,6 +133,13 @@ def environment(case: dict, tmp: Path) -> dict:
 
 
 def run_case(case: dict, tmp: Path, finished: Path) -> dict:
+    try:
+        return _run_case(case, tmp, finished)
+    except Exception as exc:  # the case itself is broken: that case fails, the others still run
+        return {"code": "harness", "stderr": f"{type(exc).__name__}: {exc}", "before": [], "after": [], "seconds": 0.0}
+
+
+def _run_case(case: dict, tmp: Path, finished: Path) -> dict:
     prepare(case, tmp, finished)
     before = listing(tmp)
     start = time.perf_counter()
@@ -181,6 +188,11 @@ def results(request, finished, tmp_path_factory) -> dict:
             futures = {cid: pool.submit(run_case, BY_ID[cid], base / cid, finished) for cid in stage}
             out.update({cid: f.result() for cid, f in futures.items()})
     wall = time.perf_counter() - start
+    if os.environ.get("SWARMLAB_CORPUS_RECORD"):  # a record of every case's outcome (before / after figures)
+        Path(os.environ["SWARMLAB_CORPUS_RECORD"]).write_text(json.dumps(
+            {"wall_seconds": wall, "jobs": JOBS, "cases": {cid: {k: r[k] for k in ("code", "stderr", "seconds")}
+                                                           | {"changed": r["after"] != r["before"]}
+                                                           for cid, r in out.items()}}, indent=1))
     slowest = sorted(out.items(), key=lambda kv: -kv[1]["seconds"])[:5]
     print(f"\nbad-input corpus: {len(out)} cases in {wall:.1f} s with {JOBS} at a time; slowest: "
           + ", ".join(f"{cid} {r['seconds']:.1f} s" for cid, r in slowest))
@@ -202,6 +214,7 @@ def test_the_corpus_is_well_formed():
 def test_case(case_id, results):
     case, r = BY_ID[case_id], results[case_id]
     lines = [ln for ln in r["stderr"].splitlines() if ln.strip()]
+    assert r["code"] != "harness", r["stderr"]
     assert r["code"] != "hang", f"no answer in {TIMEOUT} s; stderr: {r['stderr'][-2000:]}"
     assert "Traceback" not in r["stderr"], r["stderr"][-3000:]
     assert r["code"] == 2, f"exit {r['code']}; stderr: {r['stderr'][-2000:]}"

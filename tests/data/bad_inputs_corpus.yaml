@@ -140,7 +140,7 @@
 - {id: resume_unquoted_space, args: "resume={tmp}/my run", names: resume}
 - {id: artifact_unquoted_space, args: "+reporter=mlflow reporter.mlflow.artifact_location={tmp}/my art", names: reporter.mlflow.artifact_location}
 - {id: override_unclosed_bracket, args: "spawns.train=[0,1", names: spawns.train}
-- {id: override_unclosed_quote, args: "hydra.run.dir='{tmp}/x", names: hydra.run.dir}
+- {id: override_unclosed_quote, args: "hydra.run.dir=\"'{tmp}/x\"", names: hydra.run.dir}
 - {id: override_bad_interpolation, args: "hydra.run.dir=${nope.nothing}", names: hydra.run.dir}
 - {id: override_equals_only, args: "=5", names: "=5"}
 - {id: override_key_with_space, args: "'world.n agents=3'", names: world.n agents}
