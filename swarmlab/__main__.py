@@ -7,6 +7,7 @@ validated. Bad input in any job ends in one line naming that job's overrides, ex
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -23,6 +24,7 @@ PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--
 VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                "--config-dir", "-cd", "--experimental-rerun")
 MAX_JOBS_CHECKED = 10_000
+SWEEP_ENV = "SWARMLAB_SWEEP_JOB"  # set for the jobs of a sweep (-m)
 REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")  # as validate's
 # a single run's directory that did not exist before this command: the folder above it that did
 # (a run refused before its first checkpoint takes back what it made there)
@@ -574,7 +576,24 @@ def main(argv: list[str] | None = None) -> None:
     except ConfigError as exc:
         fail(str(exc))
     sys.argv = [sys.argv[0], *argv]
-    hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+    overrides, multirun, _ = split_argv(argv)
+    if not multirun:
+        hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+        return
+    os.environ[SWEEP_ENV] = "1"  # the jobs, here or in a launcher's workers, know they are a sweep's
+    # workers stopped by Ctrl-C leave their semaphores to multiprocessing's resource tracker, which
+    # removes them and says so on stderr; the sweep's own line is the one that matters (the
+    # tracker process takes its warning filters from these options when it starts)
+    sys.warnoptions.append("ignore:resource_tracker:UserWarning")
+    try:
+        hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+    except KeyboardInterrupt:  # Ctrl-C: the jobs stop (each at its last checkpoint); one line for the sweep
+        from swarmlab.run import tracking
+
+        tracking.INTERRUPTED = True
+        print("swarmlab: the sweep was interrupted; each job keeps its last checkpoint (resume=JOB_DIR continues "
+              "one)", file=sys.stderr)
+        sys.exit(130)  # the normal exit: joblib's workers and their semaphores are cleaned up, nothing leaks
 
 
 def exit_fast(code: int = 0) -> None:

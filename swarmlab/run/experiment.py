@@ -442,6 +442,7 @@ def run(cfg: DictConfig, run_dir: Path) -> dict:
             name = signal.Signals(signum).name
             held = (f"the checkpoint holds epoch {exp.checkpoint_epoch}" if exp.checkpoint_path.exists()
                     else "no checkpoint was written yet")
-            print(f"swarmlab: interrupted by {name} at epoch {exp.epoch}; {held}; resume with: "
-                  f"{rundir.resume_command(run_dir)}", file=sys.stderr)
+            if not os.environ.get("SWARMLAB_SWEEP_JOB"):  # a sweep's own line says it for all its jobs
+                print(f"swarmlab: interrupted by {name} at epoch {exp.epoch}; {held}; resume with: "
+                      f"{rundir.resume_command(run_dir)}", file=sys.stderr)
             raise SystemExit(128 + int(signum)) from None

@@ -41,6 +41,7 @@ from swarmlab.run.naming import flatten, overrides_hash, plugin_digests, run_nam
 DEFAULT_URI = "sqlite:///outputs/mlflow.db"
 DEFAULT_ARTIFACTS = "outputs/mlartifacts"
 PARENT_ENV = "SWARMLAB_MLFLOW_PARENT"
+INTERRUPTED = False  # set by the command line when a sweep is interrupted (its runs end KILLED, not FAILED)
 COMPONENT_TAGS = tuple(g for g in GROUPS if g != "reporter")
 SQLITE_HEADER = b"SQLite format 3\x00"
 STORE_SCHEMES = ("sqlite", "file", "http", "https", "postgresql", "mysql", "mssql", "databricks", "databricks-uc")
@@ -437,9 +438,17 @@ class SweepCallback(Callback):
         atexit.register(self._fail_if_unfinished)  # a crashed sweep never reaches on_multirun_end
 
     def _fail_if_unfinished(self) -> None:
+        """The sweep ends without on_multirun_end (an interrupt, a crash): the parent and every
+        child still RUNNING (a job whose process was stopped before it could say so) are marked,
+        KILLED after an interrupt, else FAILED."""
         if self.parent_id is not None:
+            status = "KILLED" if INTERRUPTED else "FAILED"
             try:
-                self.client.set_terminated(self.parent_id, status="FAILED")
+                for child in self.client.search_runs(
+                        [self.client.get_run(self.parent_id).info.experiment_id],
+                        filter_string=f"tags.mlflow.parentRunId = '{self.parent_id}' and attributes.status = 'RUNNING'"):
+                    self.client.set_terminated(child.info.run_id, status=status)
+                self.client.set_terminated(self.parent_id, status=status)
             except Exception:  # the store is gone: nothing left to mark
                 pass
 
