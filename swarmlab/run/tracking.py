@@ -226,6 +226,8 @@ def check_store(cfg: MlflowConfig) -> None:
     if art_scheme not in ARTIFACT_SCHEMES:
         raise ConfigError(f"reporter.mlflow.artifact_location: {art!r}: MLflow stores no artifacts at {art_scheme}://; "
                           f"expected a folder or one of {', '.join(s + '://' for s in ARTIFACT_SCHEMES)}")
+    if cfg.artifact_location and "://" not in cfg.artifact_location:  # the path as given: a link in it is not followed
+        check_creatable("reporter.mlflow.artifact_location", Path(cfg.artifact_location), "the artifact location")
     if art and art.startswith("file:"):
         from urllib.parse import unquote, urlparse
 

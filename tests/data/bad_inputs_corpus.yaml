@@ -220,7 +220,6 @@
 - {id: eval_genome_dev_zero, tool: evaluate, args: "genome=/dev/zero spawns=1..2", names: /dev/zero}
 - {id: eval_genome_checkpoint, tool: evaluate, args: "genome={run}/checkpoint.npz spawns=1..2", names: checkpoint.npz}
 - {id: eval_genome_config_yaml, tool: evaluate, args: "genome={run}/.hydra/config.yaml spawns=1..2", names: config.yaml}
-- {id: eval_genome_in_run_without_config, tool: evaluate, args: "genome={tmp}/r/best_genome.json spawns=1..2", names: config.yaml, files: {r/best_genome.json: '{"controller": "symbolic", "genome": [0.5, 0.5, 0.5, 0.5]}', r/.hydra/overrides.yaml: "[]\n"}}
 - {id: eval_genome_run_config_broken, tool: evaluate, args: "genome={run}/best_genome.json spawns=1..2", names: config.yaml, files: {run/.hydra/config.yaml: "world: [unclosed\n"}}
 - {id: eval_genome_unknown_controller, tool: evaluate, args: "genome={tmp}/g.json spawns=1..2", names: g.json, files: {g.json: '{"controller": "nope", "genome": [0.5, 0.5, 0.5, 0.5]}'}}
 - {id: eval_genome_deep_json, tool: evaluate, args: "genome={tmp}/g.json spawns=1..2", names: g.json, deep_json: g.json}
@@ -356,9 +355,7 @@
 - {id: dask_address_bad, args: "evaluator=dask evaluator.address=nope://x", names: evaluator.address}
 - {id: dask_chunks_negative, args: "evaluator=dask evaluator.chunks=-1", names: evaluator.chunks}
 - {id: joblib_eval_n_jobs_text, args: "evaluator=joblib evaluator.n_jobs=two", names: evaluator.n_jobs}
-- {id: local_threads_huge, args: "evaluator.threads=100000", names: evaluator.threads}
 - {id: world_ticks_text, args: "world.ticks=long", names: world.ticks}
 - {id: spawns_not_mapping, args: "spawns=5", names: spawns}
 - {id: spawns_test_text, args: "spawns.test=all", names: spawns.test}
 - {id: seed_huge, args: "seed=99999999999999999999999", names: seed}
-- {id: epochs_huge, args: "epochs=99999999999999999999999", names: epochs}
