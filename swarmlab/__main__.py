@@ -142,9 +142,15 @@ def _choices_error(group: str, value: str, loader) -> ConfigError | None:
 def parse(overrides: list[str], loader) -> list:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    parser = OverridesParser.create(config_loader=loader)
     try:
-        return OverridesParser.create(config_loader=loader).parse_overrides(overrides)
+        return parser.parse_overrides(overrides)
     except Exception as exc:
+        for o in overrides:  # name the override at fault (Hydra's message quotes only the text near the error)
+            try:
+                parser.parse_overrides([o])
+            except Exception as one:
+                raise ConfigError(f"{o.partition('=')[0].lstrip('+~')}: {one_line(one)} (in {o})") from None
         raise ConfigError(one_line(exc)) from None
 
 
@@ -496,7 +502,10 @@ def with_resume(argv: list[str]) -> list[str]:
     from omegaconf import OmegaConf
 
     try:
-        old = [str(o) for o in OmegaConf.load(saved)]
+        loaded = OmegaConf.load(saved)
+        if not OmegaConf.is_list(loaded):
+            raise ValueError("not a list")
+        old = [str(o) for o in loaded]
     except Exception:
         raise ConfigError(f"resume: {saved} is not a readable override list") from None
     key = lambda o: o.split("=", 1)[0].lstrip("+~")  # noqa: E731

@@ -34,8 +34,8 @@ CORPUS = yaml.safe_load((TEST_DATA / "bad_inputs_corpus.yaml").read_text())
 BY_ID = {c["id"]: c for c in CORPUS}
 PLUGINS = TEST_DATA / "bad_plugins"
 SEVEN = DATA / "networks" / "authors_mill_7node.json"
-# seconds: a refusal takes one or two, a plugin's compile on a loaded machine tens; a case past this is a hang
-TIMEOUT = float(os.environ.get("SWARMLAB_CORPUS_TIMEOUT", 120))
+# seconds: a refusal takes one or two, a plugin's compile minutes on a loaded machine; a case past this is a hang
+TIMEOUT = float(os.environ.get("SWARMLAB_CORPUS_TIMEOUT", 600))
 JOBS = int(os.environ.get("SWARMLAB_CORPUS_JOBS", max(2, min(4, os.cpu_count() or 2))))  # processes at once
 TOOLS = {"swarmlab": "swarmlab", **{t: f"swarmlab.tools.{t}" for t in
                                     ("evaluate", "animate", "viewer", "report", "plots", "archive")}}

@@ -48,6 +48,8 @@ def load_genome_file(path: Path) -> dict:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"genome={path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"genome={path}: not a genome (JSON nested too deeply)") from None
     if not isinstance(data, dict):
         raise ConfigError(f"genome={path}: expected a JSON object (a genome or a TENNlab network)")
     return data

@@ -129,6 +129,8 @@ def check_run_dir(run_dir: Path) -> None:
 
 def check_out_dir(key: str, path: Path) -> None:
     """`path` is, or can be made as, a folder: no file in its place or above it."""
+    from swarmlab.core.files import PSEUDO_FILESYSTEMS, filesystem_type
+
     path = Path(path)
     for p in (path, *path.parents):
         if p.is_symlink() and not p.exists():
@@ -137,6 +139,9 @@ def check_out_dir(key: str, path: Path) -> None:
             if not p.is_dir():
                 where = "" if p == path else f" (above {path})"
                 raise ConfigError(f"{key}: {p} is a file, not a directory{where}")
+            kind = filesystem_type(p.absolute())
+            if kind in PSEUDO_FILESYSTEMS:
+                raise ConfigError(f"{key}: {path} cannot be made ({p} is on the {kind} kernel filesystem)")
             return
 
 
