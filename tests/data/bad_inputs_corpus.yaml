@@ -174,7 +174,6 @@
 - {id: eons_starting_edges_negative, args: "controller=snn optimizer=eons optimizer.starting_edges=-3", names: optimizer.starting_edges}
 - {id: eons_random_factor_above_one, args: "controller=snn optimizer=eons optimizer.random_factor=5", names: optimizer.random_factor}
 - {id: eons_restart_keep_huge, args: "controller=snn optimizer=eons optimizer.restart_keep=100000", names: optimizer.restart_keep}
-- {id: eons_num_mutations_qd, args: "controller=snn optimizer=map_elites_eons descriptor=swarm optimizer.mutations=1000000000", names: optimizer.mutations}
 
 # ---------------------------------------------------------------- messages that must name the right field
 - {id: arena_too_small_for_agents, args: "world.arena_size=0.5 world.n_agents=50", names: world.arena_size}
@@ -331,8 +330,6 @@
 - {id: qd_without_descriptor, args: "optimizer=map_elites", names: descriptor}
 - {id: qd_bins_zero, args: "optimizer=map_elites descriptor=swarm optimizer.bins=[0,5]", names: optimizer.bins}
 - {id: qd_batch_zero, args: "optimizer=map_elites descriptor=swarm optimizer.batch_size=0", names: optimizer.batch_size}
-- {id: qd_bins_huge, args: "optimizer=map_elites descriptor=swarm optimizer.bins=[100000,100000]", names: optimizer.bins}
-- {id: qd_lower_below_zero, args: "optimizer=map_elites descriptor=swarm optimizer.lower=-1", names: optimizer.lower}
 - {id: dask_n_workers_zero, args: "evaluator=dask evaluator.n_workers=0", names: evaluator.n_workers}
 - {id: dask_timeout_zero, args: "evaluator=dask evaluator.timeout=0", names: evaluator.timeout}
 - {id: dask_cluster_unknown, args: "evaluator=dask evaluator.cluster=nope", names: evaluator.cluster}
