@@ -310,7 +310,10 @@ def plugin_fault(exc: BaseException, configs: dict[str, Any]) -> ConfigError | N
     blamed = named or (compiled if from_episode else [])
     if not blamed:
         return None
-    first = chain[-1]  # the original error (numba wraps one raised in a parallel region)
+    # the original error (numba wraps one raised in a parallel region; joblib chains the worker's
+    # formatted traceback, _RemoteTraceback, below the re-raised original)
+    own = [e for e in chain if type(e).__name__ != "_RemoteTraceback"]
+    first = own[-1] if own else chain[0]
     detail = " ".join(str(first).split())
     detail = detail if len(detail) <= 300 else detail[:297] + "..."
     who = ", ".join(f"{g}={e.name} (plugin {e.origin})" for g, e in blamed)

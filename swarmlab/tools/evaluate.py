@@ -21,6 +21,7 @@ run, as `eval/<set>/<name>/mean`, `std`, `median`, `min`, `max`, with the file a
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -147,6 +148,11 @@ def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     from swarmlab.run.heldout import score_stats
 
     scores = result.scores[0]
+    if not all(math.isfinite(float(s)) for s in scores):  # as a run refuses them: no mean of NaN is reported
+        origin = registry.fitnesses.entry(configs["fitness"].name).origin
+        where = "" if origin.startswith("swarmlab") else f" (plugin {origin})"
+        raise ConfigError(f"fitness={configs['fitness'].name}{where}: a non-finite score on the {set_name} spawns; "
+                          f"a fitness's reduce must give finite numbers")
     return {
         "genome": str(genome_path),
         "set": set_name,
