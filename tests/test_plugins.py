@@ -232,7 +232,9 @@ def test_plugin_presets_from_any_directory(tmp_path):
     summary = json.loads(next(tmp_path.glob("outputs/runs/*/*/summary.json")).read_text())
     assert summary["components"]["fitness"] == "aggregation"
     r = run_cli(["--help"], cwd=tmp_path, env={"SWARMLAB_PLUGINS": str(ROOT / "plugins")})
-    assert "aggregation_snn" in r.stdout and "two_zone" in r.stdout
+    # --help imports no plugin code: the plugins' YAML presets are listed, an option a plugin
+    # registers only in Python (sensor=two_zone) is not (docs/plugins.md)
+    assert "aggregation_snn" in r.stdout and "two_zone" not in r.stdout
 
 
 def test_entry_point_plugin(tmp_path):
