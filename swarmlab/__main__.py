@@ -7,6 +7,7 @@ validated. Bad input in any job ends in one line naming that job's overrides, ex
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -23,6 +24,11 @@ PASS_THROUGH = ("--help", "-h", "--hydra-help", "--version", "--info", "-i", "--
 VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                "--config-dir", "-cd", "--experimental-rerun")
 MAX_JOBS_CHECKED = 10_000
+SWEEP_ENV = "SWARMLAB_SWEEP_JOB"  # set for the jobs of a sweep (-m)
+REQUIRED_GROUPS = ("world", "dynamics", "sensor", "controller", "fitness", "optimizer", "evaluator")  # as validate's
+# a single run's directory that did not exist before this command: the folder above it that did
+# (a run refused before its first checkpoint takes back what it made there)
+FRESH_RUN: dict[str, Path] = {}
 
 
 def fail(message: str, code: int = 2) -> None:
@@ -54,6 +60,64 @@ def split_argv(argv: list[str]) -> tuple[list[str], bool, bool]:
     return overrides, multirun, skip
 
 
+def check_flags(argv: list[str]) -> list[str]:
+    """Hydra's own flags, checked with Hydra's own argument parser, in one line (its argparse
+    prints a usage block and exits); the config it would read must exist. Returns the command
+    line with the flags first: Hydra's parser takes overrides only before the first flag, so
+    `experiment=smoke -m seed=1,2` works as `-m experiment=smoke seed=1,2` does."""
+    from hydra._internal.utils import get_args_parser
+
+    from swarmlab.core.paths import conf_dir
+
+    if "--version" in argv:
+        return argv  # argparse prints the version and exits: nothing to check
+    parser = get_args_parser()
+
+    def error(message: str) -> None:
+        raise ConfigError(f"{message} (python -m swarmlab --help lists the flags)")
+
+    parser.error = error  # type: ignore[method-assign]
+    args = parser.parse_intermixed_args(argv)
+    if args.experimental_rerun is not None:  # Hydra unpickles the file it names: a file someone hands you runs code
+        raise ConfigError(f"--experimental-rerun {args.experimental_rerun}: not supported (it unpickles a file); "
+                          f"continue a run with resume=DIR or repeat it with the overrides in its "
+                          f".hydra/overrides.yaml")
+    for flag, value in (("--config-path", args.config_path), ("--config-dir", args.config_dir)):
+        if value is not None and not Path(value).is_dir():
+            raise ConfigError(f"{flag} {value}: expected a directory of YAML configs, "
+                              f"{'got a file' if Path(value).exists() else 'no such directory'}")
+    if args.config_name is not None:
+        name = args.config_name.removesuffix(".yaml")
+        where = [Path(p) for p in (args.config_path,) if p] or [conf_dir()]
+        if not any((d / f"{name}.yaml").is_file() for d in where):
+            available = sorted(p.stem for d in where for p in d.glob("*.yaml"))
+            raise ConfigError(f"--config-name {args.config_name}: no such config in {where[0]} "
+                              f"(available: {', '.join(available) or 'none'})")
+    overrides = list(args.overrides)
+    for i, o in enumerate(overrides):
+        check_override_text(o, overrides[i - 1] if i else None)
+    flags = list(argv)
+    for o in overrides:  # the overrides in order, each taken out of the flags once
+        flags.remove(o)
+    return [*flags, *overrides]
+
+
+def check_override_text(o: str, before: str | None) -> None:
+    """What the shell made of the command line: a word that is no override (a value with a space
+    the shell split), a key missing before `=`, a character Hydra's grammar takes only quoted."""
+    key, eq, value = o.partition("=")
+    if not eq and not o.startswith("~"):
+        if before is not None and "=" in before:
+            raise ConfigError(f"{before.partition('=')[0]}: {o!r} after it is not an override (the shell split a "
+                              f"value with a space); quote the whole override: '{before} {o}'")
+        raise ConfigError(f"{o!r}: expected key=value (or group=option, ~key)")
+    if eq and not key.strip():
+        raise ConfigError(f"{o!r}: an override needs a key before '='")
+    odd = next((c for c in value if ord(c) > 127), None)
+    if odd is not None and not (value[:1] in "'\"" and value[-1:] == value[:1]):
+        raise ConfigError(f"{key}: Hydra reads {odd!r} only in a quoted value; quote it: {key}='{value}'")
+
+
 def check_writable(key: str, directory: Path) -> None:
     """The run's output directory must be creatable: fail before Hydra writes anything.
     Nothing is created (probe directories made and removed again race with parallel runs)."""
@@ -78,9 +142,15 @@ def _choices_error(group: str, value: str, loader) -> ConfigError | None:
 def parse(overrides: list[str], loader) -> list:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    parser = OverridesParser.create(config_loader=loader)
     try:
-        return OverridesParser.create(config_loader=loader).parse_overrides(overrides)
+        return parser.parse_overrides(overrides)
     except Exception as exc:
+        for o in overrides:  # name the override at fault (Hydra's message quotes only the text near the error)
+            try:
+                parser.parse_overrides([o])
+            except Exception as one:
+                raise ConfigError(f"{o.partition('=')[0].lstrip('+~')}: {one_line(one)} (in {o})") from None
         raise ConfigError(one_line(exc)) from None
 
 
@@ -98,6 +168,8 @@ def check_group_choices(parsed: list, loader) -> None:
             values = [str(v) for v in o.value()]
         else:
             values = [o.get_value_element_as_str()]
+        if o.value() is None and o.key_or_group in REQUIRED_GROUPS:
+            raise ConfigError(f"{o.input_line}: a run needs a {o.key_or_group}; pick one with {o.key_or_group}=NAME")
         for v in values:
             err = _choices_error(o.key_or_group, v, loader)
             if err:
@@ -109,21 +181,27 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
     jobs itself: then one job per end of every swept range is checked instead."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 
+    swept = {id(o): sweep_values(o) for o in parsed if o.is_discrete_sweep()}
     if not basic:
-        jobs: list[list[str]] = [[], []]
+        # every value of a choice() (each with the other parameters at their first value) and
+        # both ends of an interval(): the values a sampling sweeper can pick
+        options: list[tuple[str, list[str]]] = []
         for o in parsed:
             key = o.get_key_element()
             if o.is_discrete_sweep():
-                values = list(o.sweep_string_iterator())
-                ends = [values[0], values[-1]]
+                values = swept[id(o)]
             elif o.is_sweep_override():  # interval(a, b)
-                ends = [str(o.value().start), str(o.value().end)]
+                values = [str(o.value().start), str(o.value().end)]
                 if o.value().start > o.value().end:
                     raise ConfigError(f"{o.input_line}: expected interval(low, high) with low <= high")
             else:
-                ends = [o.get_value_element_as_str()] * 2
-            for job, v in zip(jobs, ends):
-                job.append(f"{key}={v}")
+                values = [o.get_value_element_as_str()]
+            options.append((key, values))
+        first = [f"{key}={values[0]}" for key, values in options]
+        jobs: list[list[str]] = [first]
+        for i, (key, values) in enumerate(options):
+            for v in values[1:]:
+                jobs.append([*first[:i], f"{key}={v}", *first[i + 1:]])
         return jobs
     for o in parsed:
         if o.is_sweep_override() and not o.is_discrete_sweep():
@@ -142,6 +220,38 @@ def expand_jobs(parsed: list, basic: bool) -> list[list[str]]:
 DIRECTIONS = ("maximize", "minimize")
 
 
+def sweep_values(o) -> list[str]:
+    """The values of a list, range() or glob() sweep; none is an error (Hydra launches 0 jobs)."""
+    from hydra.core.override_parser.types import Glob
+
+    try:
+        values = list(o.sweep_string_iterator())
+    except Exception as exc:
+        raise ConfigError(f"{o.input_line}: {one_line(exc)}") from None
+    if not values:
+        why = (f"glob() matches no option of {o.key_or_group}" if isinstance(o.value(), Glob)
+               else "the range is empty")
+        raise ConfigError(f"{o.input_line}: the sweep has no values ({why})")
+    return values
+
+
+JOB_KEYS = ("hydra.job.num", "hydra.job.id", "hydra.job.override_dirname")
+
+
+def check_subdir(base, swept: list) -> None:
+    """Every job of a sweep needs a folder of its own: `hydra.sweep.subdir` must depend on the job."""
+    import re
+
+    raw = OmegaConf.to_container(base.hydra.sweep, resolve=False).get("subdir")
+    text = "" if raw is None else str(raw)
+    named = set(re.findall(r"\$\{\s*([A-Za-z0-9_.]+)\s*\}", text))
+    keys = {o.get_key_element().lstrip("+~") for o in swept if o.is_sweep_override()}
+    if not any(k in text for k in JOB_KEYS) and not named & keys:
+        raise ConfigError(f"hydra.sweep.subdir: {text!r} is the same for every job, which would write into one "
+                          f"folder; include ${{hydra.job.num}} (the default is "
+                          f"${{hydra.job.num}}_${{swarmlab_dirname:${{hydra.job.override_dirname}}}})")
+
+
 def check_sweeper(sweeper) -> None:
     """A sampling sweeper's own settings (Optuna's n_trials, n_jobs, direction), before any trial runs."""
     target = str(sweeper.get("_target_", ""))
@@ -154,7 +264,8 @@ def check_sweeper(sweeper) -> None:
     direction = sweeper.get("direction")
     directions = list(direction) if OmegaConf.is_list(direction) or isinstance(direction, (list, tuple)) \
         else [direction]
-    if not directions or any(str(d).lower() not in DIRECTIONS for d in directions):
+    names = [str(getattr(d, "name", d)).lower() for d in directions]  # optuna's own default is an enum
+    if not directions or any(n not in DIRECTIONS for n in names):
         raise ConfigError(f"hydra.sweeper.direction: expected maximize or minimize (or a list of them), "
                           f"got {direction!r}")
 
@@ -209,6 +320,20 @@ def precompose(argv: list[str]) -> None:
         except Exception as exc:
             raise ConfigError(one_line(exc)) from None
         check_writable(key, directory)
+        if not multirun and not directory.exists() and not directory.is_symlink():
+            above = directory.absolute()
+            while not above.exists() and above != above.parent:
+                above = above.parent
+            FRESH_RUN["above"] = above
+        from swarmlab.run.validate import check_launcher
+
+        choice = next((o.get_value_element_as_str() for o in parsed if o.key_or_group == "hydra/launcher"), None)
+        check_launcher(base.hydra.get("launcher"), choice)
+        for o in parsed:  # `+` adds a key no launcher has (Hydra passes it on, and the launcher never starts)
+            if o.is_add() and str(o.key_or_group).startswith("hydra.launcher."):
+                known = sorted(k for k in base.hydra.launcher if f"hydra.launcher.{k}" != o.key_or_group)
+                raise ConfigError(f"{o.key_or_group}: unknown key; hydra/launcher={choice or 'basic'} has "
+                                  f"{', '.join(known)}")
         if not multirun:
             jobs = [None]  # the one job is the config composed above: no second composition
         else:
@@ -217,6 +342,8 @@ def precompose(argv: list[str]) -> None:
             params = [f"{k}={v}" for k, v in (base.hydra.sweeper.get("params") or {}).items()]
             swept = parse([*params, *overrides], loader)
             jobs = expand_jobs(swept, basic)
+            if len(jobs) > 1 or not basic:
+                check_subdir(base, swept)
         if jobs == [None]:
             _validate_one(base, "")
         else:
@@ -375,7 +502,10 @@ def with_resume(argv: list[str]) -> list[str]:
     from omegaconf import OmegaConf
 
     try:
-        old = [str(o) for o in OmegaConf.load(saved)]
+        loaded = OmegaConf.load(saved)
+        if not OmegaConf.is_list(loaded):
+            raise ValueError("not a list")
+        old = [str(o) for o in loaded]
     except Exception:
         raise ConfigError(f"resume: {saved} is not a readable override list") from None
     key = lambda o: o.split("=", 1)[0].lstrip("+~")  # noqa: E731
@@ -393,6 +523,7 @@ def _task(cfg) -> float:
     try:
         summary = experiment.run(cfg, run_dir)
     except ConfigError as exc:
+        take_back(run_dir, cfg)
         fail(str(exc))
     from swarmlab.core import registry
 
@@ -410,6 +541,28 @@ def _task(cfg) -> float:
     return float(summary["objective"]["value"])
 
 
+def take_back(run_dir: Path, cfg) -> None:
+    """A run refused before its first checkpoint, in a directory this command made, leaves
+    nothing: the directory goes, and each folder above it this command made that is empty now.
+    A run with a checkpoint, a resume or a directory that was there before keeps everything."""
+    import shutil
+
+    from swarmlab.run import checkpoints
+
+    above = FRESH_RUN.get("above")
+    run_dir = run_dir.absolute()
+    if above is None or cfg.get("resume") or checkpoints.exists(run_dir) or not run_dir.is_relative_to(above):
+        return
+    shutil.rmtree(run_dir, ignore_errors=True)
+    for folder in run_dir.parents:
+        if folder == above or not folder.is_relative_to(above):
+            break
+        try:
+            folder.rmdir()  # only when empty: a folder another run uses stays
+        except OSError:
+            break
+
+
 def main(argv: list[str] | None = None) -> None:
     import hydra
 
@@ -419,13 +572,37 @@ def main(argv: list[str] | None = None) -> None:
         from swarmlab.core.paths import conf_dir
         from swarmlab.core.registry import load_components
 
-        load_components()
+        argv = check_flags(argv)
+        if split_argv(argv)[2]:  # --help, --version, completion: no component is built, so no plugin runs
+            import swarmlab.components  # noqa: F401  (the built-ins' options, which the help composes)
+            from swarmlab.core.plugins import register_search_path
+
+            register_search_path()  # the plugins' YAML options (conf/) still appear in the help
+        else:
+            load_components()
         argv = with_resume(argv)
         precompose(argv)
     except ConfigError as exc:
         fail(str(exc))
     sys.argv = [sys.argv[0], *argv]
-    hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+    overrides, multirun, _ = split_argv(argv)
+    if not multirun:
+        hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+        return
+    os.environ[SWEEP_ENV] = "1"  # the jobs, here or in a launcher's workers, know they are a sweep's
+    # workers stopped by Ctrl-C leave their semaphores to multiprocessing's resource tracker, which
+    # removes them and says so on stderr; the sweep's own line is the one that matters (the
+    # tracker process takes its warning filters from these options when it starts)
+    sys.warnoptions.append("ignore:resource_tracker:UserWarning")
+    try:
+        hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")(_task)()
+    except KeyboardInterrupt:  # Ctrl-C: the jobs stop (each at its last checkpoint); one line for the sweep
+        from swarmlab.run import tracking
+
+        tracking.INTERRUPTED = True
+        print("swarmlab: the sweep was interrupted; each job keeps its last checkpoint (resume=JOB_DIR continues "
+              "one)", file=sys.stderr)
+        sys.exit(130)  # the normal exit: joblib's workers and their semaphores are cleaned up, nothing leaks
 
 
 def exit_fast(code: int = 0) -> None:

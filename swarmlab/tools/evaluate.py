@@ -21,6 +21,7 @@ run, as `eval/<set>/<name>/mean`, `std`, `median`, `min`, `max`, with the file a
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -48,6 +49,8 @@ def load_genome_file(path: Path) -> dict:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"genome={path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"genome={path}: not a genome (JSON nested too deeply)") from None
     if not isinstance(data, dict):
         raise ConfigError(f"genome={path}: expected a JSON object (a genome or a TENNlab network)")
     return data
@@ -118,6 +121,15 @@ def spawn_set_of(cfg, spawns: str) -> tuple[str, list[int]]:
     return "custom", seeds
 
 
+def checked_genome(episode, data: dict, genome_path: Path):
+    """The genome of a saved controller's file, after the controller's own checks of it (declared
+    ranges, before any clipping): what every tool that loads one runs (evaluate, animate, viewer)."""
+    check = getattr(episode.controller, "check_genome_data", None)
+    if check is not None:
+        check(data, str(genome_path))
+    return episode.controller.genome_from_json(data, source=str(genome_path))
+
+
 def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     from swarmlab.core import assembly, registry
 
@@ -126,10 +138,7 @@ def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     set_name, seeds = spawn_set_of(cfg, spawns)
     configs = assembly.component_configs(cfg)
     episode = assembly.build_episode(configs)
-    check = getattr(episode.controller, "check_genome_data", None)  # the controller's own checks of its files
-    if check is not None:
-        check(data, str(genome_path))  # declared ranges, before any clipping
-    genome = episode.controller.genome_from_json(data, source=str(genome_path))
+    genome = checked_genome(episode, data, genome_path)
     evaluator = registry.evaluators.build(configs["evaluator"])
     t0 = time.perf_counter()
     try:
@@ -139,6 +148,11 @@ def evaluate(genome_path: Path, spawns: str, overrides: list[str]) -> dict:
     from swarmlab.run.heldout import score_stats
 
     scores = result.scores[0]
+    if not all(math.isfinite(float(s)) for s in scores):  # as a run refuses them: no mean of NaN is reported
+        origin = registry.fitnesses.entry(configs["fitness"].name).origin
+        where = "" if origin.startswith("swarmlab") else f" (plugin {origin})"
+        raise ConfigError(f"fitness={configs['fitness'].name}{where}: a non-finite score on the {set_name} spawns; "
+                          f"a fitness's reduce must give finite numbers")
     return {
         "genome": str(genome_path),
         "set": set_name,
