@@ -155,7 +155,7 @@ def curve_at(run: dict, grid: np.ndarray) -> np.ndarray:
         if p.get("test") is not None:
             out[grid >= p["episodes"]] = p["test"]
     if run.get("stop_reason") in ("max_episodes", "epochs"):  # its budget ended it; a converged search's result stands
-        out[grid > run["episodes"]] = np.nan
+        out[grid > run["budget"]] = np.nan  # the budget, not the last epoch's count: seeds end a few episodes apart
     return out
 
 
