@@ -284,9 +284,14 @@ def test_cost_estimate_is_the_controllers():
     cycles = int(configs["controller"].pre) + int(configs["decoder"].cycles)
     lanes = max(n, int(registry.controllers.entry("snn").cls.lanes) // n * n)
     per_job = n * 100 * 8 + (lanes + 15) // 16 * 16 * neurons * 300 * 4
-    memory = 2 * pop * spawns * ticks * 2 * 8 + ticks * n * 4 * 8 + pop * 2048 + pop * neurons * 64 + per_job * cores
+    # the optimiser's networks: every drawn neuron and synapse of the starting size
+    drawn = pop * (int(configs["optimizer"].starting_nodes) + int(configs["optimizer"].starting_edges))
+    memory = (2 * pop * spawns * ticks * 2 * 8 + ticks * n * 4 * 8 + pop * 2048 + pop * neurons * 64
+              + drawn * validate.NETWORK_ITEM_BYTES + per_job * cores)
     work = pop * spawns * ticks * n * (validate.AGENT_TICK_SECONDS + 2e-9 * neurons * cycles)
     assert est["memory"] == memory and est["seconds"] == pytest.approx(work / cores, rel=1e-12)
+    assert est["breeding_seconds"] == pytest.approx(
+        (drawn + pop * int(configs["optimizer"].num_mutations)) * validate.NETWORK_ITEM_SECONDS, rel=1e-12)
     plain = validate.estimate(assembly.component_configs(assembly.compose([])))
     assert plain["seconds"] == pytest.approx(plain["population"] * plain["spawns"] * plain["ticks"]
                                              * validate.AGENT_TICK_SECONDS * plain["agents"] / cores, rel=1e-12)

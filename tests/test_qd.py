@@ -185,7 +185,7 @@ def test_the_archive_tool_refuses_a_run_without_an_archive_in_one_line(tmp_path)
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.returncode == 2 and len(lines) == 1 and "no archive" in lines[0], r.stderr
     r = run_cli([str(tmp_path), "clusters=0"], cwd=tmp_path, module="swarmlab.tools.archive", timeout=300)
-    assert r.returncode == 2 and "clusters: expected an integer >= 1" in r.stderr
+    assert r.returncode == 2 and "clusters: expected an integer in [1, " in r.stderr
 
 
 @pytest.mark.parametrize("name", ["map_elites_eons", "novelty_eons"])
