@@ -197,6 +197,7 @@ class EONSCMA(Optimizer):
             self._epoch_sigma = math.nan
             explored = self.refinements == 0 or self._phase_epochs >= self.cfg.refine_epochs
             if fitness[i] >= self.cfg.refine_from and explored:
+                self._epoch_best = None  # this epoch explored: its history line is EONS's
                 self._start(networks[i])
             return
         n = len(self._asked)
@@ -270,8 +271,6 @@ class EONSCMA(Optimizer):
         best = state["best"]
         self._best = None if best is None else (network_from_state(best[0]), float(best[1]))
         self._epoch_sigma = float(state["epoch_sigma"])
-        eb = state["epoch_best"]
-        self._epoch_best = None if eb is None else (network_from_state(eb[0]), float(eb[1]))
         self.es, self.base, self.layout = None, None, None
         if state["base"] is not None:
             # rebuild the strategy this refinement started with, then read the saved one onto it
@@ -283,4 +282,6 @@ class EONSCMA(Optimizer):
                 self.es = restore_es(self.es, state["es"])
         self.refinements = int(state["refinements"])
         self._phase_epochs = int(state["phase_epochs"])
+        eb = state["epoch_best"]
+        self._epoch_best = None if eb is None else (network_from_state(eb[0]), float(eb[1]))
         np.random.set_state(state["np_global"])
